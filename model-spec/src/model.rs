@@ -1,0 +1,282 @@
+//! The validated model in SI units with names resolved to indices: what the code
+//! generator and the runtime consume. Built only by [`crate::validate`], so every `Model`
+//! satisfies the spec's rules.
+
+use crate::spec::{
+    ArmSpec, Conventions, MuscleConstants, Regularisation, SecActivationFactor, Side,
+};
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    pub name: String,
+    /// m/s², acting along −y.
+    pub gravity_m_s2: f64,
+    pub segments: Vec<Segment>,
+    pub muscles: Vec<Muscle>,
+    pub ball: Ball,
+    /// m below the shoulder.
+    pub landing_plane_below_shoulder_m: f64,
+    pub constants: MuscleConstants,
+    /// τa (s).
+    pub rise_time_constant_s: f64,
+    /// τd (s).
+    pub decay_time_constant_s: f64,
+    pub conventions: Conventions,
+    pub regularisation: Regularisation,
+    /// Per muscle (same order as `muscles`): its activations, sorted by onset, disjoint.
+    pub schedule: Vec<Vec<Activation>>,
+    /// s.
+    pub sample_interval_s: f64,
+    /// s.
+    pub end_time_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segment {
+    pub name: String,
+    pub mass_kg: f64,
+    pub length_m: f64,
+    pub cm_from_proximal_m: f64,
+    pub inertia_about_cm_kg_m2: f64,
+    pub joint: Joint,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Joint {
+    pub name: String,
+    pub viscosity_nm_s_per_rad: f64,
+    pub initial_angle_rad: f64,
+    pub initial_velocity_rad_s: f64,
+    pub min_angle_rad: f64,
+    pub max_angle_rad: f64,
+    /// The muscles' angle zero in joint coordinates (rad): for the first joint the
+    /// trunk tilt is already applied.
+    pub muscle_zero_rad: f64,
+    /// ±1, see [`crate::spec::JointSpec::flexion_sign`].
+    pub flexion_sign: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ball {
+    pub mass_kg: f64,
+    pub distance_from_proximal_m: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Muscle {
+    pub name: String,
+    /// Index of the joint (and of the segment distal to it).
+    pub joint: usize,
+    pub side: Side,
+    pub sesh: f64,
+    pub sexm_rad: f64,
+    pub mmax_nm: f64,
+    pub pesh: f64,
+    pub pesl_nm_per_rad: f64,
+    pub pexm_rad: f64,
+    pub mxoo_rad: f64,
+    pub mxsh_rad: f64,
+    pub mxsl_per_rad: f64,
+    pub mvsh: f64,
+    pub mvvm_rad_s: f64,
+    pub torque_limit_nm: f64,
+}
+
+impl Muscle {
+    /// +1 for an agonist, −1 for an antagonist: the sign of its torque on the joint.
+    pub fn action_sign(&self) -> f64 {
+        match self.side {
+            Side::Agonist => 1.0,
+            Side::Antagonist => -1.0,
+        }
+    }
+}
+
+/// One on-interval of a muscle (s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Activation {
+    pub on_s: f64,
+    /// `None`: stays on to the end of the throw.
+    pub off_s: Option<f64>,
+}
+
+/// What shapes the generated code. Two models with the same structure share one build;
+/// everything else is a runtime number.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Structure {
+    pub segments: Vec<String>,
+    /// (name, joint index, side)
+    pub muscles: Vec<(String, usize, Side)>,
+    pub conventions: Conventions,
+    pub clamp_negative_sec_in_shortening: bool,
+}
+
+impl Model {
+    pub fn n_segments(&self) -> usize {
+        self.segments.len()
+    }
+
+    pub fn n_muscles(&self) -> usize {
+        self.muscles.len()
+    }
+
+    /// Joint angles, joint velocities, one CC angle per muscle.
+    pub fn state_dim(&self) -> usize {
+        2 * self.n_segments() + self.n_muscles()
+    }
+
+    pub fn muscle_index(&self, name: &str) -> Option<usize> {
+        self.muscles.iter().position(|m| m.name == name)
+    }
+
+    pub fn structure(&self) -> Structure {
+        Structure {
+            segments: self.segments.iter().map(|s| s.name.clone()).collect(),
+            muscles: self
+                .muscles
+                .iter()
+                .map(|m| (m.name.clone(), m.joint, m.side))
+                .collect(),
+            conventions: self.conventions.clone(),
+            clamp_negative_sec_in_shortening: self.regularisation.clamp_negative_sec_in_shortening,
+        }
+    }
+}
+
+impl Structure {
+    /// A one-line fingerprint compiled into the generated code, so a run-time spec of
+    /// another structure is refused with a clear message instead of mis-indexed.
+    pub fn fingerprint(&self) -> String {
+        let muscles: Vec<String> = self
+            .muscles
+            .iter()
+            .map(|(n, j, s)| format!("{n}@{}:{}", self.segments[*j], side_word(*s)))
+            .collect();
+        let c = &self.conventions;
+        format!(
+            "segments=[{}] muscles=[{}] torque_angle={:?} sec_stretch={:?} pec={:?} sec_factor={} clamp_sec={}",
+            self.segments.join(","),
+            muscles.join(","),
+            c.torque_angle_frame,
+            c.sec_stretch_frame,
+            c.pec_stretch,
+            factor_word(c.sec_activation_factor),
+            self.clamp_negative_sec_in_shortening
+        )
+    }
+}
+
+fn side_word(s: Side) -> &'static str {
+    match s {
+        Side::Agonist => "agonist",
+        Side::Antagonist => "antagonist",
+    }
+}
+
+fn factor_word(f: SecActivationFactor) -> &'static str {
+    match f {
+        SecActivationFactor::Product => "product",
+        SecActivationFactor::Sum => "sum",
+        SecActivationFactor::Constant => "constant",
+    }
+}
+
+/// Degrees to radians, for Table M2's angles.
+pub(crate) fn rad(deg: f64) -> f64 {
+    deg.to_radians()
+}
+
+/// Build the SI model from a spec that passed every rule.
+pub(crate) fn from_valid_spec(spec: &ArmSpec) -> Model {
+    let joint_index = |name: &str| {
+        spec.segments
+            .iter()
+            .position(|s| s.joint.name == name)
+            .expect("validated: muscle joints exist")
+    };
+    let segments = spec
+        .segments
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let j = &s.joint;
+            // The first joint is measured from the vertical, its muscles from the trunk.
+            let zero = if i == 0 {
+                j.muscle_zero_rad - spec.trunk_tilt_back_rad
+            } else {
+                j.muscle_zero_rad
+            };
+            Segment {
+                name: s.name.clone(),
+                mass_kg: s.mass_kg,
+                length_m: s.length_m,
+                cm_from_proximal_m: s.cm_from_proximal_m,
+                inertia_about_cm_kg_m2: s.inertia_about_cm_kg_m2,
+                joint: Joint {
+                    name: j.name.clone(),
+                    viscosity_nm_s_per_rad: j.viscosity_nm_s_per_rad,
+                    initial_angle_rad: j.initial_angle_rad,
+                    initial_velocity_rad_s: j.initial_velocity_rad_s,
+                    min_angle_rad: j.min_angle_rad,
+                    max_angle_rad: j.max_angle_rad,
+                    muscle_zero_rad: zero,
+                    flexion_sign: j.flexion_sign,
+                },
+            }
+        })
+        .collect();
+    let muscles: Vec<Muscle> = spec
+        .muscles
+        .iter()
+        .map(|m| Muscle {
+            name: m.name.clone(),
+            joint: joint_index(&m.joint),
+            side: m.side,
+            sesh: m.sesh,
+            sexm_rad: rad(m.sexm_deg),
+            mmax_nm: m.mmax_nm,
+            pesh: m.pesh,
+            pesl_nm_per_rad: m.pesl_nm_per_rad,
+            pexm_rad: rad(m.pexm_deg),
+            mxoo_rad: rad(m.mxoo_deg),
+            mxsh_rad: m.mxsh_rad,
+            mxsl_per_rad: m.mxsl_per_rad,
+            mvsh: m.mvsh,
+            mvvm_rad_s: m.mvvm_rad_s,
+            torque_limit_nm: m.torque_limit_nm,
+        })
+        .collect();
+    let mut schedule = vec![Vec::new(); muscles.len()];
+    for e in &spec.schedule {
+        let i = muscles
+            .iter()
+            .position(|m| m.name == e.muscle)
+            .expect("validated: schedule names muscles");
+        schedule[i].push(Activation {
+            on_s: e.on_s,
+            off_s: e.off_s,
+        });
+    }
+    for s in &mut schedule {
+        s.sort_by(|a: &Activation, b: &Activation| a.on_s.total_cmp(&b.on_s));
+    }
+    Model {
+        name: spec.name.clone(),
+        gravity_m_s2: spec.gravity_m_s2,
+        segments,
+        muscles,
+        ball: Ball {
+            mass_kg: spec.ball.mass_kg,
+            distance_from_proximal_m: spec.ball.distance_from_proximal_m,
+        },
+        landing_plane_below_shoulder_m: spec.landing_plane_below_shoulder_m,
+        constants: spec.muscle_constants.clone(),
+        rise_time_constant_s: spec.activation.rise_time_constant_s,
+        decay_time_constant_s: spec.activation.decay_time_constant_s,
+        conventions: spec.conventions.clone(),
+        regularisation: spec.regularisation.clone(),
+        schedule,
+        sample_interval_s: spec.throw.sample_interval_s,
+        end_time_s: spec.throw.end_time_s,
+    }
+}

@@ -1,0 +1,123 @@
+//! An arm model as a piecewise-smooth ODE system.
+//!
+//! [`ArmDynamics`] is what the generated model and the hand-written reference both
+//! provide: f, ∂f/∂y and ∂f/∂t for one piece's muscle phases. [`ArmSystem`] wraps either
+//! with a schedule's pieces and implements [`rosenbrock::System`]: it lists the piece
+//! boundaries as breakpoints and, on entering a piece, switches phases and resets the CC
+//! angles the schedule says to reset.
+
+use model_spec::Model;
+
+use crate::schedule::{MusclePhase, Piece};
+
+/// Equations of motion of an arm of `n_joints` joints and `n_muscles` muscles, with the
+/// state layout of docs/model.md: (θ, θ̇, c), dim = 2·n_joints + n_muscles.
+pub trait ArmDynamics {
+    fn n_joints(&self) -> usize;
+    fn n_muscles(&self) -> usize;
+    fn dim(&self) -> usize {
+        2 * self.n_joints() + self.n_muscles()
+    }
+    /// Joint index of each muscle.
+    fn muscle_joint(&self, m: usize) -> usize;
+    /// +1 agonist, −1 antagonist.
+    fn muscle_sign(&self, m: usize) -> f64;
+
+    /// dy = f(t, y) with the muscles in `phases` (one per muscle).
+    fn rhs(&self, t: f64, y: &[f64], phases: &[MusclePhase], dy: &mut [f64]);
+    /// ∂f/∂y, column-major dim × dim.
+    fn jacobian(&self, t: f64, y: &[f64], phases: &[MusclePhase], jac: &mut [f64]);
+    /// ∂f/∂t (only the activations depend on t).
+    fn time_derivative(&self, t: f64, y: &[f64], phases: &[MusclePhase], dfdt: &mut [f64]);
+}
+
+/// An [`ArmDynamics`] driven through the pieces of one schedule.
+#[derive(Debug, Clone)]
+pub struct ArmSystem<D> {
+    pub dynamics: D,
+    pieces: Vec<Piece>,
+    breakpoints: Vec<f64>,
+    current: usize,
+}
+
+impl<D: ArmDynamics> ArmSystem<D> {
+    pub fn new(dynamics: D, pieces: Vec<Piece>) -> Self {
+        assert!(!pieces.is_empty(), "a schedule has at least one piece");
+        let breakpoints = pieces.iter().skip(1).map(|p| p.start_s).collect();
+        ArmSystem {
+            dynamics,
+            pieces,
+            breakpoints,
+            current: 0,
+        }
+    }
+
+    pub fn pieces(&self) -> &[Piece] {
+        &self.pieces
+    }
+
+    /// The muscle phases in force now.
+    pub fn phases(&self) -> &[MusclePhase] {
+        &self.pieces[self.current].muscles
+    }
+
+    /// The index of the piece that contains `t` (a boundary belongs to the later piece).
+    pub fn piece_at(&self, t: f64) -> usize {
+        self.pieces
+            .iter()
+            .rposition(|p| p.start_s <= t)
+            .unwrap_or(0)
+    }
+
+    /// The initial state of a model at rest in its initial pose: CC angles on the joints.
+    pub fn initial_state(&self, model: &Model) -> Vec<f64> {
+        initial_state(model)
+    }
+}
+
+/// (θ0, θ̇0, c0 = s·θ0 for each muscle): zero SEC stretch at t = 0.
+pub fn initial_state(model: &Model) -> Vec<f64> {
+    let n = model.n_segments();
+    let mut y = vec![0.0; model.state_dim()];
+    for (j, s) in model.segments.iter().enumerate() {
+        y[j] = s.joint.initial_angle_rad;
+        y[n + j] = s.joint.initial_velocity_rad_s;
+    }
+    for (m, muscle) in model.muscles.iter().enumerate() {
+        y[2 * n + m] = muscle.action_sign() * y[muscle.joint];
+    }
+    y
+}
+
+impl<D: ArmDynamics> rosenbrock::System for ArmSystem<D> {
+    fn dim(&self) -> usize {
+        self.dynamics.dim()
+    }
+
+    fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) {
+        self.dynamics.rhs(t, y, self.phases(), dy)
+    }
+
+    fn jacobian(&self, t: f64, y: &[f64], jac: &mut [f64]) {
+        self.dynamics.jacobian(t, y, self.phases(), jac)
+    }
+
+    fn time_derivative(&self, t: f64, y: &[f64], dfdt: &mut [f64]) {
+        self.dynamics.time_derivative(t, y, self.phases(), dfdt)
+    }
+
+    fn breakpoints(&self) -> &[f64] {
+        &self.breakpoints
+    }
+
+    fn enter_piece(&mut self, t: f64, y: &mut [f64]) {
+        self.current = self.piece_at(t);
+        let n = self.dynamics.n_joints();
+        for (m, phase) in self.pieces[self.current].muscles.iter().enumerate() {
+            if phase.reset_cc {
+                let j = self.dynamics.muscle_joint(m);
+                y[2 * n + m] = self.dynamics.muscle_sign(m) * y[j];
+            }
+        }
+    }
+}

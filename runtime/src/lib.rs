@@ -1,0 +1,7 @@
+//! The throwsim runtime: the generated arm model, the hand-written reference, schedules,
+//! and (re-exported) the Rosenbrock integrators.
+
+pub mod arm;
+pub mod schedule;
+
+pub use rosenbrock as integrate;
