@@ -15,6 +15,11 @@
 /// [`System::enter_piece`] there (which may switch the system's regime and change the
 /// state, e.g. reset a muscle's contractile state), and restarts its step control, so no
 /// step ever straddles a breakpoint and no stage sees another piece's regime.
+///
+/// Slices passed to the methods always have length [`System::dim`]. A system of a size
+/// known at compile time may convert them (`<&[f64; 12]>::try_from(y)`) to let the
+/// compiler drop bounds checks; the integrator's stack path
+/// ([`crate::Rosenbrock::integrate_sized`]) hands it slices of arrays of that size.
 pub trait System {
     /// Number of state variables.
     fn dim(&self) -> usize;
@@ -23,25 +28,29 @@ pub trait System {
     fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]);
 
     /// jac = ∂f/∂y at (t, y), column-major `dim × dim`.
+    ///
+    /// `jac` arrives filled with zeros, so a sparse Jacobian need only write its nonzeros.
     fn jacobian(&self, t: f64, y: &[f64], jac: &mut [f64]);
 
     /// dfdt = ∂f/∂t at (t, y). Rosenbrock methods need it for non-autonomous systems.
     ///
-    /// The default is a one-sided finite difference (one extra f evaluation), adequate
-    /// for the error-controlled methods; systems that can do better override it, and
-    /// autonomous systems should return zeros by overriding [`System::is_autonomous`].
-    fn time_derivative(&self, t: f64, y: &[f64], dfdt: &mut [f64]) {
-        let n = y.len();
+    /// `fy` is f(t, y), which the integrator has already evaluated; the default uses it for
+    /// a one-sided finite difference (one extra f evaluation, no allocation), adequate for
+    /// the error-controlled methods. Systems that can do better override it and ignore
+    /// `fy`; autonomous systems should override [`System::is_autonomous`] instead, and then
+    /// this is never called.
+    fn time_derivative(&self, t: f64, y: &[f64], fy: &[f64], dfdt: &mut [f64]) {
         if self.is_autonomous() {
             dfdt.fill(0.0);
             return;
         }
-        let h = f64::EPSILON.sqrt() * t.abs().max(1.0);
-        let mut f1 = vec![0.0; n];
-        self.rhs(t, y, dfdt);
-        self.rhs(t + h, y, &mut f1);
-        for i in 0..n {
-            dfdt[i] = (f1[i] - dfdt[i]) / h;
+        // Step of √ε relative to t, rounded so that t + dt − t is exactly dt: the
+        // difference quotient then has no error from representing t + dt.
+        let step = f64::EPSILON.sqrt() * t.abs().max(1.0);
+        let dt = (t + step) - t;
+        self.rhs(t + dt, y, dfdt);
+        for (d, f0) in dfdt.iter_mut().zip(fy) {
+            *d = (*d - f0) / dt;
         }
     }
 

@@ -102,7 +102,7 @@ impl<D: ArmDynamics> rosenbrock::System for ArmSystem<D> {
         self.dynamics.jacobian(t, y, self.phases(), jac)
     }
 
-    fn time_derivative(&self, t: f64, y: &[f64], dfdt: &mut [f64]) {
+    fn time_derivative(&self, t: f64, y: &[f64], _fy: &[f64], dfdt: &mut [f64]) {
         self.dynamics.time_derivative(t, y, self.phases(), dfdt)
     }
 

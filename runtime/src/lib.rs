@@ -2,6 +2,8 @@
 //! and (re-exported) the Rosenbrock integrators.
 
 pub mod arm;
+pub mod generated;
+pub mod reference;
 pub mod schedule;
 
 pub use rosenbrock as integrate;

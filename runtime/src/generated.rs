@@ -1,0 +1,104 @@
+//! The equations of motion generated at build time (see runtime/build.rs), and the glue
+//! that makes each generated model an [`ArmDynamics`].
+
+use crate::arm::ArmDynamics;
+use crate::schedule::MusclePhase;
+
+/// Why a run-time model cannot drive the compiled equations.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct StructureMismatch {
+    pub compiled: String,
+    pub given: String,
+}
+
+impl std::fmt::Display for StructureMismatch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the spec's structure differs from the one this binary was generated from.\n  \
+             compiled: {}\n  spec:     {}\n\
+             Numbers can change at run time, structure cannot: rebuild with \
+             THROWSIM_SPEC=<path to the spec> cargo build --release",
+            self.compiled, self.given
+        )
+    }
+}
+
+impl std::error::Error for StructureMismatch {}
+
+macro_rules! generated_model {
+    ($(#[$doc:meta])* $name:ident, $file:literal) => {
+        $(#[$doc])*
+        pub mod $name {
+            #![allow(clippy::all, clippy::pedantic)]
+            use crate::schedule::MusclePhase;
+            include!(concat!(env!("OUT_DIR"), "/", $file));
+
+            impl Arm {
+                /// The compiled equations with a run-time model's numbers, if the
+                /// model has the structure they were generated from.
+                pub fn from_model(
+                    m: &model_spec::Model,
+                ) -> Result<Self, super::StructureMismatch> {
+                    let given = m.structure().fingerprint();
+                    if given != STRUCTURE {
+                        return Err(super::StructureMismatch {
+                            compiled: STRUCTURE.to_string(),
+                            given,
+                        });
+                    }
+                    Ok(Arm::new(Params::from_model(m)))
+                }
+            }
+
+            impl super::ArmDynamics for Arm {
+                fn n_joints(&self) -> usize {
+                    N_JOINTS
+                }
+                fn n_muscles(&self) -> usize {
+                    N_MUSCLES
+                }
+                fn muscle_joint(&self, m: usize) -> usize {
+                    MUSCLE_JOINT[m]
+                }
+                fn muscle_sign(&self, m: usize) -> f64 {
+                    MUSCLE_SIGN[m]
+                }
+                fn rhs(&self, t: f64, y: &[f64], ph: &[super::MusclePhase], dy: &mut [f64]) {
+                    Arm::rhs(self, t, y.try_into().unwrap(), ph.try_into().unwrap(), dy.try_into().unwrap())
+                }
+                fn jacobian(&self, t: f64, y: &[f64], ph: &[super::MusclePhase], jac: &mut [f64]) {
+                    Arm::jacobian(self, t, y.try_into().unwrap(), ph.try_into().unwrap(), jac.try_into().unwrap())
+                }
+                fn time_derivative(&self, t: f64, y: &[f64], ph: &[super::MusclePhase], dfdt: &mut [f64]) {
+                    Arm::time_derivative(self, t, y.try_into().unwrap(), ph.try_into().unwrap(), dfdt.try_into().unwrap())
+                }
+            }
+        }
+    };
+}
+
+generated_model!(
+    /// The arm of the spec this crate was built with (`model-spec/arm.ron` or
+    /// `THROWSIM_SPEC`).
+    arm,
+    "arm.rs"
+);
+
+/// Models generated from tests/fixtures, to test the generator beyond three segments.
+pub mod fixtures {
+    use super::{ArmDynamics, MusclePhase, StructureMismatch};
+    generated_model!(
+        /// tests/fixtures/two_segment.ron
+        two_segment,
+        "two_segment.rs"
+    );
+    generated_model!(
+        /// tests/fixtures/four_segment.ron
+        four_segment,
+        "four_segment.rs"
+    );
+}
+
+/// The generated source of the compiled arm, as `throwsim codegen` prints it.
+pub const ARM_SOURCE: &str = include_str!(concat!(env!("OUT_DIR"), "/arm.rs"));
