@@ -1,1 +1,68 @@
-fn main() {}
+//! `throwsim`: simulate, search and analyse overarm throws of a model arm.
+//!
+//! Exit codes: 0 success, 2 bad input (a spec, an argument, an experiment file),
+//! 1 internal failure.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cli;
+
+#[derive(Parser)]
+#[command(
+    name = "throwsim",
+    version,
+    about = "Simulated overarm throwing: generated equations of motion, Rosenbrock integration, the thesis's experiments",
+    long_about = None
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Validate a model spec and print a summary of the model.
+    Check {
+        /// The spec (RON). Default: the bundled thesis arm, model-spec/arm.ron.
+        spec: Option<PathBuf>,
+    },
+    /// Simulate one throw and print its release, range and analyses.
+    Throw(cli::NotYet),
+    /// Run a batch of throws from an experiment file.
+    Batch(cli::NotYet),
+    /// Run the thesis's experiments and print them beside the thesis's figures.
+    Reproduce(cli::NotYet),
+    /// Search activation times (and spec numbers) for the longest acceptable throw.
+    Optimize(cli::NotYet),
+    /// Print the generated equations of motion compiled into this binary.
+    Codegen {
+        /// Generate from this spec instead of printing the compiled code.
+        #[arg(long)]
+        spec: Option<PathBuf>,
+    },
+    /// Time a batch of throws and report throws per second with the range error.
+    Bench(cli::NotYet),
+}
+
+fn main() -> ExitCode {
+    let args = Cli::parse();
+    let result = match args.command {
+        Command::Check { spec } => cli::check(spec.as_deref()),
+        Command::Codegen { spec } => cli::codegen(spec.as_deref()),
+        Command::Throw(_) => cli::not_yet("throw", "The throw: release, range, limits"),
+        Command::Batch(_) => cli::not_yet("batch", "Experiments: batches"),
+        Command::Reproduce(_) => cli::not_yet("reproduce", "The throw / Experiments"),
+        Command::Optimize(_) => cli::not_yet("optimize", "Experiments: an optimiser"),
+        Command::Bench(_) => cli::not_yet("bench", "Throws per second"),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}

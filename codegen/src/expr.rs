@@ -204,9 +204,9 @@ impl Arena {
     pub fn div(&mut self, a: Id, b: Id) -> Id {
         match (self.constant(a), self.constant(b)) {
             (Some(x), Some(y)) if y != 0.0 => return self.num(x / y),
-            (Some(x), _) if x == 0.0 => return self.num(0.0),
-            (_, Some(y)) if y == 1.0 => return a,
-            (_, Some(y)) if y == -1.0 => return self.neg(a),
+            (Some(0.0), _) => return self.num(0.0),
+            (_, Some(1.0)) => return a,
+            (_, Some(-1.0)) => return self.neg(a),
             _ => {}
         }
         if a == b {
@@ -492,26 +492,32 @@ impl Arena {
 
     /// Evaluate with the leaves given by `leaf` (booleans as 0.0/1.0 for `Active`).
     pub fn eval(&self, roots: &[Id], leaf: &dyn Fn(Node) -> f64) -> Vec<f64> {
+        self.eval_with::<f64>(roots, leaf)
+    }
+
+    /// Evaluate in any [`Scalar`]: with dual numbers this gives exact derivatives of the
+    /// DAG, an oracle for the symbolic ones.
+    pub fn eval_with<T: Scalar>(&self, roots: &[Id], leaf: &dyn Fn(Node) -> T) -> Vec<T> {
         let order = self.reachable(roots);
-        let mut val: HashMap<Id, f64> = HashMap::with_capacity(order.len());
+        let mut val: HashMap<Id, T> = HashMap::with_capacity(order.len());
         for &id in &order {
             let v = |x: Id| val[&x];
             let x = match self.node(id) {
-                Node::Const(b) => f64::from_bits(b),
+                Node::Const(b) => T::from_f64(f64::from_bits(b)),
                 n @ (Node::Sym(_) | Node::Active(_)) => leaf(n),
-                Node::Add(a, b) => v(a) + v(b),
-                Node::Mul(a, b) => v(a) * v(b),
-                Node::Neg(a) => -v(a),
-                Node::Div(a, b) => v(a) / v(b),
+                Node::Add(a, b) => v(a).add(v(b)),
+                Node::Mul(a, b) => v(a).mul(v(b)),
+                Node::Neg(a) => v(a).neg(),
+                Node::Div(a, b) => v(a).div(v(b)),
                 Node::Powi(a, n) => v(a).powi(n),
                 Node::Sin(a) => v(a).sin(),
                 Node::Cos(a) => v(a).cos(),
                 Node::Exp(a) => v(a).exp(),
                 Node::Ln(a) => v(a).ln(),
                 Node::Sqrt(a) => v(a).sqrt(),
-                Node::Less(a, b) => f64::from(u8::from(v(a) < v(b))),
+                Node::Less(a, b) => T::from_f64(f64::from(u8::from(v(a).re() < v(b).re()))),
                 Node::Select(c, a, b) => {
-                    if v(c) != 0.0 {
+                    if v(c).re() != 0.0 {
                         v(a)
                     } else {
                         v(b)
@@ -521,6 +527,141 @@ impl Arena {
             val.insert(id, x);
         }
         roots.iter().map(|r| val[r]).collect()
+    }
+}
+
+/// What [`Arena::eval_with`] computes in.
+pub trait Scalar: Copy {
+    fn from_f64(x: f64) -> Self;
+    /// The real part (what comparisons look at).
+    fn re(self) -> f64;
+    fn add(self, o: Self) -> Self;
+    fn mul(self, o: Self) -> Self;
+    fn div(self, o: Self) -> Self;
+    fn neg(self) -> Self;
+    fn powi(self, n: i32) -> Self;
+    fn sin(self) -> Self;
+    fn cos(self) -> Self;
+    fn exp(self) -> Self;
+    fn ln(self) -> Self;
+    fn sqrt(self) -> Self;
+}
+
+impl Scalar for f64 {
+    fn from_f64(x: f64) -> Self {
+        x
+    }
+    fn re(self) -> f64 {
+        self
+    }
+    fn add(self, o: Self) -> Self {
+        self + o
+    }
+    fn mul(self, o: Self) -> Self {
+        self * o
+    }
+    fn div(self, o: Self) -> Self {
+        self / o
+    }
+    fn neg(self) -> Self {
+        -self
+    }
+    fn powi(self, n: i32) -> Self {
+        f64::powi(self, n)
+    }
+    fn sin(self) -> Self {
+        f64::sin(self)
+    }
+    fn cos(self) -> Self {
+        f64::cos(self)
+    }
+    fn exp(self) -> Self {
+        f64::exp(self)
+    }
+    fn ln(self) -> Self {
+        f64::ln(self)
+    }
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+}
+
+/// A forward-mode dual number a + b·ε, ε² = 0: `eps` carries the exact derivative.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Dual {
+    pub re: f64,
+    pub eps: f64,
+}
+
+impl Scalar for Dual {
+    fn from_f64(x: f64) -> Self {
+        Dual { re: x, eps: 0.0 }
+    }
+    fn re(self) -> f64 {
+        self.re
+    }
+    fn add(self, o: Self) -> Self {
+        Dual {
+            re: self.re + o.re,
+            eps: self.eps + o.eps,
+        }
+    }
+    fn mul(self, o: Self) -> Self {
+        Dual {
+            re: self.re * o.re,
+            eps: self.eps * o.re + self.re * o.eps,
+        }
+    }
+    fn div(self, o: Self) -> Self {
+        let q = self.re / o.re;
+        Dual {
+            re: q,
+            eps: (self.eps - q * o.eps) / o.re,
+        }
+    }
+    fn neg(self) -> Self {
+        Dual {
+            re: -self.re,
+            eps: -self.eps,
+        }
+    }
+    fn powi(self, n: i32) -> Self {
+        Dual {
+            re: self.re.powi(n),
+            eps: n as f64 * self.re.powi(n - 1) * self.eps,
+        }
+    }
+    fn sin(self) -> Self {
+        Dual {
+            re: self.re.sin(),
+            eps: self.re.cos() * self.eps,
+        }
+    }
+    fn cos(self) -> Self {
+        Dual {
+            re: self.re.cos(),
+            eps: -self.re.sin() * self.eps,
+        }
+    }
+    fn exp(self) -> Self {
+        let e = self.re.exp();
+        Dual {
+            re: e,
+            eps: e * self.eps,
+        }
+    }
+    fn ln(self) -> Self {
+        Dual {
+            re: self.re.ln(),
+            eps: self.eps / self.re,
+        }
+    }
+    fn sqrt(self) -> Self {
+        let r = self.re.sqrt();
+        Dual {
+            re: r,
+            eps: self.eps / (2.0 * r),
+        }
     }
 }
 

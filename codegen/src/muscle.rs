@@ -73,20 +73,29 @@ pub struct MuscleExprs {
     pub cc_velocity: Id,
 }
 
-/// `m`: the muscle's index (for its phase symbols and state); `sign`: +1 agonist, −1
-/// antagonist; `cc`: its CC state symbol.
+/// Which muscle: what its expressions are indexed and named by.
+#[derive(Debug, Clone, Copy)]
+pub struct MuscleRef<'a> {
+    /// Index among the muscles (its phase in the piece).
+    pub index: usize,
+    /// +1 agonist, −1 antagonist.
+    pub sign: f64,
+    /// Its CC angle's state symbol.
+    pub cc: Sym,
+    /// Identifier prefix for its named quantities.
+    pub name: &'a str,
+}
+
 pub fn muscle(
     a: &mut Arena,
-    m: usize,
-    sign: f64,
-    cc: Sym,
+    who: MuscleRef,
     p: &MuscleSyms,
     sh: &SharedSyms,
     j: &JointSyms,
-    name: &str,
 ) -> MuscleExprs {
-    let s = a.num(sign);
-    let c = a.sym(cc);
+    let (m, name) = (who.index, who.name);
+    let s = a.num(who.sign);
+    let c = a.sym(who.cc);
     let one = a.num(1.0);
     let zero = a.num(0.0);
     let t = a.sym(Sym::Time);

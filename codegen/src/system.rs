@@ -6,7 +6,7 @@ use model_spec::{Model, Side};
 
 use crate::chain::{chain_equations, Ldlt, SegmentSyms};
 use crate::expr::{Arena, Id, Sym};
-use crate::muscle::{muscle, JointSyms, MuscleExprs, MuscleSyms, SharedSyms};
+use crate::muscle::{muscle, JointSyms, MuscleExprs, MuscleRef, MuscleSyms, SharedSyms};
 
 /// A runtime number the generated code reads from its `Params`.
 #[derive(Debug, Clone, PartialEq)]
@@ -324,16 +324,14 @@ pub fn build(model: &Model) -> Result<SystemModel, CodegenError> {
             Side::Agonist => 1.0,
             Side::Antagonist => -1.0,
         };
-        let ex = muscle(
-            a,
-            k,
+        let name = ident(&mu.name);
+        let who = MuscleRef {
+            index: k,
             sign,
-            Sym::State(2 * n + k),
-            &muscle_syms[k],
-            &shared,
-            &js,
-            &ident(&mu.name),
-        );
+            cc: Sym::State(2 * n + k),
+            name: &name,
+        };
+        let ex = muscle(a, who, &muscle_syms[k], &shared, &js);
         let s = a.num(sign);
         torque_terms[mu.joint].push(a.mul(s, ex.total_torque));
         muscles.push(ex);

@@ -1,23 +1,251 @@
-use std::path::Path;
+//! The generator's output: a committed snapshot, byte-for-byte reproducibility, sane
+//! identifiers, bounded expression growth, and symbolic derivatives against an exact
+//! dual-number oracle.
 
-fn arm() -> model_spec::Model {
-    model_spec::load_str(model_spec::BUNDLED_ARM, Path::new("arm.ron"))
-        .unwrap()
+use std::path::{Path, PathBuf};
+
+use codegen::expr::{Dual, Node, PhaseField, Scalar, Sym};
+use codegen::SystemModel;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn load(rel: &str) -> model_spec::Model {
+    model_spec::load_file(&root().join(rel))
+        .unwrap_or_else(|e| panic!("{e}"))
         .1
 }
 
+fn arm() -> model_spec::Model {
+    load("model-spec/arm.ron")
+}
+
+/// The committed snapshot of the code generated for model-spec/arm.ron. When a change
+/// to the generator or the spec is intended, refresh it with
+/// `THROWSIM_BLESS=1 cargo test -p codegen --test generate snapshot`.
 #[test]
-fn generates_the_bundled_arm() {
-    let t0 = std::time::Instant::now();
-    let sys = codegen::build(&arm()).unwrap();
-    let src = codegen::render(&sys);
-    eprintln!(
-        "{} s, {} lines",
-        t0.elapsed().as_secs_f64(),
-        src.lines().count()
+fn snapshot_of_the_bundled_arm() {
+    let path = root().join("tests/golden/arm.generated.rs");
+    let got = codegen::generate(&arm()).unwrap();
+    if std::env::var_os("THROWSIM_BLESS").is_some() {
+        codegen::write_if_changed(&path, &got).unwrap();
+        return;
+    }
+    let want = std::fs::read_to_string(&path).unwrap_or_default();
+    if got != want {
+        let mut report = String::new();
+        let (g, w): (Vec<&str>, Vec<&str>) = (got.lines().collect(), want.lines().collect());
+        let mut shown = 0;
+        for i in 0..g.len().max(w.len()) {
+            let (a, b) = (w.get(i).copied(), g.get(i).copied());
+            if a != b && shown < 40 {
+                report += &format!(
+                    "line {}:\n  - {}\n  + {}\n",
+                    i + 1,
+                    a.unwrap_or("<none>"),
+                    b.unwrap_or("<none>")
+                );
+                shown += 1;
+            }
+        }
+        panic!(
+            "generated code for model-spec/arm.ron differs from tests/golden/arm.generated.rs \
+             ({} lines now, {} in the snapshot). First differences:\n{report}\
+             If the change is intended: THROWSIM_BLESS=1 cargo test -p codegen --test generate snapshot",
+            g.len(),
+            w.len()
+        );
+    }
+}
+
+#[test]
+fn generating_twice_gives_identical_bytes() {
+    let m = arm();
+    let a = codegen::generate(&m).unwrap();
+    let b = codegen::generate(&m).unwrap();
+    assert_eq!(a, b);
+    for f in [
+        "tests/fixtures/two_segment.ron",
+        "tests/fixtures/four_segment.ron",
+    ] {
+        let m = load(f);
+        assert_eq!(
+            codegen::generate(&m).unwrap(),
+            codegen::generate(&m).unwrap()
+        );
+    }
+}
+
+#[test]
+fn write_if_changed_leaves_an_unchanged_file_alone() {
+    let dir = std::env::temp_dir().join(format!("throwsim-codegen-{}", std::process::id()));
+    let path = dir.join("out.rs");
+    assert!(codegen::write_if_changed(&path, "a").unwrap());
+    assert!(!codegen::write_if_changed(&path, "a").unwrap());
+    assert!(codegen::write_if_changed(&path, "b").unwrap());
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn spec_names_become_valid_identifiers() {
+    assert_eq!(codegen::ident("SE"), "se");
+    assert_eq!(codegen::ident("upper arm"), "upper_arm");
+    assert_eq!(codegen::ident("2nd-finger"), "_2nd_finger");
+    assert_eq!(codegen::ident("type"), "type_");
+    assert_eq!(codegen::ident(""), "__");
+    assert_eq!(codegen::ident("Ünter"), "_nter");
+    // Names that collide once sanitised are refused, not silently merged.
+    let mut m = arm();
+    m.muscles[1].name = "se".into();
+    let e = codegen::generate(&m).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "names \"SE\" and \"se\" both become the identifier `se` in generated code: rename one"
     );
-    let f = sys.arena.count(&sys.rhs);
-    let j = sys.arena.count(&sys.jacobian);
-    eprintln!("nodes f {f} J {j} total {}", sys.arena.len());
-    std::fs::write("/tmp/gen.rs", &src).unwrap();
+    // A spec whose names need sanitising still generates code that parses.
+    let mut m = arm();
+    m.segments[0].name = "upper arm (humerus)".into();
+    m.muscles[0].name = "shoulder-extensor".into();
+    let src = codegen::generate(&m).unwrap();
+    syn::parse_file(&src).unwrap();
+    assert!(src.contains("upper_arm__humerus__mass_kg"));
+    assert!(src.contains("shoulder_extensor_activation"));
+}
+
+#[test]
+fn expression_growth_is_bounded() {
+    for (f, n_max) in [
+        ("tests/fixtures/two_segment.ron", 2usize),
+        ("model-spec/arm.ron", 3),
+        ("tests/fixtures/four_segment.ron", 4),
+    ] {
+        let sys = codegen::build(&load(f)).unwrap();
+        let nf = sys.arena.count(&sys.rhs);
+        let nj = sys.arena.count(&sys.jacobian);
+        eprintln!(
+            "{f}: f {nf} nodes, ∂f/∂y {nj} nodes, ratio {:.2}",
+            nj as f64 / nf as f64
+        );
+        // The Jacobian shares f's nodes and adds one solve per column: it must stay
+        // within a small multiple of f, not blow up with the chain length.
+        assert!(nj < 3 * nf, "{f}: ∂f/∂y has {nj} nodes against {nf} for f");
+        assert!(nf < 400 * n_max * n_max, "{f}: f has {nf} nodes");
+    }
+}
+
+/// Leaves of the DAG at one point: parameters at the spec's values, a state, time and
+/// muscle phases (as `(active, base, amp, t0, tau)`).
+struct Point {
+    t: f64,
+    y: Vec<f64>,
+    phases: Vec<(bool, f64, f64, f64, f64)>,
+}
+
+fn leaf_value(sys: &SystemModel, pt: &Point, n: Node) -> f64 {
+    match n {
+        Node::Sym(Sym::Time) => pt.t,
+        Node::Sym(Sym::State(i)) => pt.y[i],
+        Node::Sym(Sym::Param(i)) => sys.params[i].default,
+        Node::Sym(Sym::Phase(m, f)) => {
+            let p = pt.phases[m];
+            match f {
+                PhaseField::Base => p.1,
+                PhaseField::Amp => p.2,
+                PhaseField::T0 => p.3,
+                PhaseField::Tau => p.4,
+            }
+        }
+        Node::Active(m) => f64::from(u8::from(pt.phases[m].0)),
+        _ => unreachable!(),
+    }
+}
+
+/// SplitMix64.
+fn uniform(state: &mut u64, lo: f64, hi: f64) -> f64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
+}
+
+/// The symbolic ∂f/∂y and ∂f/∂t against forward-mode dual numbers pushed through f's
+/// own DAG (including the mass-matrix solve that the Jacobian does not differentiate
+/// through): they must agree to rounding, at random points on both force-velocity
+/// branches, active and passive.
+#[test]
+fn symbolic_derivatives_match_dual_numbers() {
+    for f in ["model-spec/arm.ron", "tests/fixtures/four_segment.ron"] {
+        let m = load(f);
+        let sys = codegen::build(&m).unwrap();
+        let (n, dim) = (sys.n_joints, sys.dim());
+        let mut seed = 7u64;
+        let mut worst: f64 = 0.0;
+        for _ in 0..200 {
+            let t = uniform(&mut seed, 0.0, 0.6);
+            let mut y = vec![0.0; dim];
+            for (j, s) in m.segments.iter().enumerate() {
+                y[j] = uniform(&mut seed, s.joint.min_angle_rad, s.joint.max_angle_rad);
+                y[n + j] = uniform(&mut seed, -20.0, 20.0);
+            }
+            for (k, mu) in m.muscles.iter().enumerate() {
+                y[2 * n + k] =
+                    mu.action_sign() * y[mu.joint] + uniform(&mut seed, -0.3, 1.0) * mu.sexm_rad;
+            }
+            let phases = (0..m.n_muscles())
+                .map(|_| {
+                    let active = uniform(&mut seed, 0.0, 1.0) < 0.8;
+                    let rising = uniform(&mut seed, 0.0, 1.0) < 0.5;
+                    let t0 = uniform(&mut seed, 0.0, t);
+                    if rising {
+                        (active, 1.0, -uniform(&mut seed, 0.0, 1.0), t0, 0.005)
+                    } else {
+                        (active, 0.0, uniform(&mut seed, 0.0, 1.0), t0, 0.03)
+                    }
+                })
+                .collect();
+            let pt = Point { t, y, phases };
+            let jac = sys
+                .arena
+                .eval(&sys.jacobian, &|nd| leaf_value(&sys, &pt, nd));
+            let dfdt = sys
+                .arena
+                .eval(&sys.time_derivative, &|nd| leaf_value(&sys, &pt, nd));
+            // One dual pass per direction: the state components, then time.
+            for k in 0..=dim {
+                let seeded = |nd: Node| {
+                    let re = leaf_value(&sys, &pt, nd);
+                    let hit = match nd {
+                        Node::Sym(Sym::State(i)) => i == k,
+                        Node::Sym(Sym::Time) => k == dim,
+                        _ => false,
+                    };
+                    Dual {
+                        re,
+                        eps: if hit { 1.0 } else { 0.0 },
+                    }
+                };
+                let col = sys.arena.eval_with::<Dual>(&sys.rhs, &seeded);
+                for i in 0..dim {
+                    let exact = col[i].eps;
+                    let symbolic = if k == dim { dfdt[i] } else { jac[i + k * dim] };
+                    let err = (symbolic - exact).abs() / exact.abs().max(1.0);
+                    worst = worst.max(err);
+                    assert!(
+                        err < 1e-9,
+                        "{f}: ∂f[{i}]/∂{} symbolic {symbolic}, dual {exact}",
+                        if k == dim {
+                            "t".to_string()
+                        } else {
+                            format!("y[{k}]")
+                        }
+                    );
+                }
+                let _ = col.iter().map(|d| d.re()).sum::<f64>();
+            }
+        }
+        eprintln!("{f}: worst relative difference symbolic vs dual {worst:.1e}");
+    }
 }

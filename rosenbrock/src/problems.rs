@@ -376,11 +376,12 @@ pub struct Switched {
 }
 
 impl Switched {
-    /// The exact solution from y(0) = (1, 1, 0).
+    /// The exact solution from y(0) = (1, 1, 0), right-continuous at the switch (y₃ = 0
+    /// there).
     pub fn exact(&self, t: f64) -> Vec<f64> {
         let ts = self.t_switch;
         if t < ts {
-            vec![(-2.0 * t).exp(), (-1000.0 * t).exp(), t]
+            self.exact_before_switch(t)
         } else {
             let (y1s, y2s) = ((-2.0 * ts).exp(), (-1000.0 * ts).exp());
             let s = t - ts;
@@ -390,6 +391,14 @@ impl Switched {
                 s,
             ]
         }
+    }
+}
+
+impl Switched {
+    /// The solution of the first regime, for `t ≤ t_switch`: at `t_switch` this is the
+    /// state arriving at the switch, before `enter_piece` resets y₃.
+    pub fn exact_before_switch(&self, t: f64) -> Vec<f64> {
+        vec![(-2.0 * t).exp(), (-1000.0 * t).exp(), t]
     }
 }
 

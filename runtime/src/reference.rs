@@ -434,20 +434,22 @@ impl ReferenceArm {
         );
     }
 
-    /// dy = f(t, y), and each muscle's branch key (for the finite differences).
+    /// dy = f(t, y), and, if asked, each muscle's branch key (for the finite differences).
     fn eval(
         &self,
         t: f64,
         y: &[f64],
         phases: &[MusclePhase],
         dy: &mut [f64],
-        keys: &mut Vec<(Branch, bool, bool)>,
+        mut keys: Option<&mut Vec<(Branch, bool, bool)>>,
     ) {
         self.check_args(y, phases);
         assert_eq!(dy.len(), self.dim(), "derivative of the wrong dimension");
         let theta = &y[0..N];
         let omega = &y[N..2 * N];
-        keys.clear();
+        if let Some(k) = keys.as_deref_mut() {
+            k.clear();
+        }
 
         // Net muscle torque per joint, and the CC rates.
         let mut tau = [0.0; N];
@@ -455,7 +457,9 @@ impl ReferenceArm {
             let mt = self.muscle(m, t, y, phase);
             tau[self.muscles[m].joint] += mt.joint_torque;
             dy[2 * N + m] = mt.cc_rate;
-            keys.push(mt.branch_key());
+            if let Some(k) = keys.as_deref_mut() {
+                k.push(mt.branch_key());
+            }
         }
 
         // M θ̈ = Q − h − ∂V/∂θ, Q_j = τ_j − b_j θ̇_j.
@@ -485,8 +489,8 @@ fn lengthening_linear(bhl: f64, a: f64, r: f64, d: f64) -> f64 {
 ///
 /// M is the kinetic energy's matrix, positive definite for positive masses and inertias,
 /// so Cholesky needs no pivoting, is backward stable and uses the symmetry. Cramer's rule
-/// would lose accuracy when M is ill-conditioned (a near-massless distal segment, as in
-/// the pendulum-limit test), where Cholesky keeps a small backward error.
+/// is not backward stable, which matters when M is ill-conditioned (a near-massless
+/// distal segment, as in the pendulum-limit test).
 fn solve_spd3(m: &[[f64; N]; N], b: &[f64; N]) -> [f64; N] {
     let l00 = m[0][0].sqrt();
     let l10 = m[1][0] / l00;
@@ -523,8 +527,7 @@ impl ArmDynamics for ReferenceArm {
     }
 
     fn rhs(&self, t: f64, y: &[f64], phases: &[MusclePhase], dy: &mut [f64]) {
-        let mut keys = Vec::with_capacity(self.muscles.len());
-        self.eval(t, y, phases, dy, &mut keys);
+        self.eval(t, y, phases, dy, None);
     }
 
     /// Column j by finite differences in y_j with h = 1e-7·max(1, |y_j|): central when
@@ -540,16 +543,16 @@ impl ArmDynamics for ReferenceArm {
         let mut k0 = Vec::with_capacity(self.muscles.len());
         let mut kp = Vec::with_capacity(self.muscles.len());
         let mut km = Vec::with_capacity(self.muscles.len());
-        self.eval(t, y, phases, &mut f0, &mut k0);
+        self.eval(t, y, phases, &mut f0, Some(&mut k0));
         let mut yy = y.to_vec();
         for j in 0..dim {
             let h = FD_REL_STEP * y[j].abs().max(1.0);
             yy[j] = y[j] + h;
             let hp = yy[j] - y[j];
-            self.eval(t, &yy, phases, &mut fp, &mut kp);
+            self.eval(t, &yy, phases, &mut fp, Some(&mut kp));
             yy[j] = y[j] - h;
             let hm = y[j] - yy[j];
-            self.eval(t, &yy, phases, &mut fm, &mut km);
+            self.eval(t, &yy, phases, &mut fm, Some(&mut km));
             yy[j] = y[j];
             // (upper, lower, step) of the difference quotient.
             let (up, lo, step) = match (kp == k0, km == k0) {
@@ -577,13 +580,13 @@ impl ArmDynamics for ReferenceArm {
         let mut fm = vec![0.0; dim];
         let mut kp = Vec::with_capacity(self.muscles.len());
         let mut km = Vec::with_capacity(self.muscles.len());
-        self.eval(tp, y, phases, &mut fp, &mut kp);
-        self.eval(tm, y, phases, &mut fm, &mut km);
+        self.eval(tp, y, phases, &mut fp, Some(&mut kp));
+        self.eval(tm, y, phases, &mut fm, Some(&mut km));
         let (lo, step) = if kp == km {
             (fm, tp - tm)
         } else {
             let mut f0 = vec![0.0; dim];
-            self.eval(t, y, phases, &mut f0, &mut km);
+            self.eval(t, y, phases, &mut f0, None);
             (f0, tp - t)
         };
         for ((d, u), l) in dfdt.iter_mut().zip(&fp).zip(&lo) {
@@ -705,7 +708,8 @@ mod tests {
         );
         // The arm really falls: energy flows between V and T.
         assert!(max_kinetic > 5.0, "the arm hardly moved: {max_kinetic} J");
-        assert!(max_drift < 1e-9, "energy drift {max_drift:e} J");
+        // Measured 7.5e-14 J of E0 = 14.38 J: RK4's truncation is below rounding here.
+        assert!(max_drift < 1e-11, "energy drift {max_drift:e} J");
     }
 
     #[test]
@@ -717,9 +721,12 @@ mod tests {
         let mut rng = Lcg(7);
         let phases: Vec<MusclePhase> = (0..model.n_muscles()).map(|_| active(0.6)).collect();
         for _ in 0..5 {
+            // Joint angles within Table M3's limits (past them the PECs grow like
+            // exp(K2PEC·Θ), EF's with K2PEC = 46/rad).
             let mut y = initial_state(&model);
-            for j in 0..3 {
-                y[j] += 0.5 * rng.next();
+            for (j, seg) in model.segments.iter().enumerate() {
+                let (lo, hi) = (seg.joint.min_angle_rad, seg.joint.max_angle_rad);
+                y[j] = (y[j] + 0.5 * rng.next()).clamp(lo + 0.05, hi - 0.05);
                 y[3 + j] = 5.0 * rng.next();
             }
             for m in 0..model.n_muscles() {
@@ -728,7 +735,7 @@ mod tests {
             }
             let mut f = vec![0.0; y.len()];
             arm.rhs(0.0, &y, &phases, &mut f);
-            let eps = 1e-6;
+            let eps = 1e-5 / f.iter().fold(1.0f64, |a, b| a.max(b.abs()));
             let yp: Vec<f64> = y.iter().zip(&f).map(|(a, b)| a + eps * b).collect();
             let ym: Vec<f64> = y.iter().zip(&f).map(|(a, b)| a - eps * b).collect();
             let de_dt = (total_energy(&arm, &yp) - total_energy(&arm, &ym)) / (2.0 * eps);
@@ -854,19 +861,22 @@ mod tests {
                     .collect(),
             );
         }
+        let mut worst: f64 = 0.0;
         for y in &states {
             let mut f = vec![0.0; 6];
             arm.rhs(0.0, y, &[], &mut f);
             let acc = independent_acceleration(&arm, y, [0.0; 3]);
             for j in 0..3 {
+                worst = worst.max((f[3 + j] - acc[j]).abs() / (1.0 + acc[j].abs()));
                 assert!(
-                    (f[3 + j] - acc[j]).abs() < 1e-5 * (1.0 + acc[j].abs()),
+                    (f[3 + j] - acc[j]).abs() < 1e-7 * (1.0 + acc[j].abs()),
                     "y {y:?}: θ̈{j} {} vs independent {}",
                     f[3 + j],
                     acc[j]
                 );
             }
         }
+        eprintln!("θ̈ against the independent Lagrangian: worst relative error {worst:.1e}");
         // The mass matrix itself, entry by entry.
         let th = [0.3, -1.1, 0.7];
         let m = arm.mass_matrix(&th);
@@ -927,14 +937,21 @@ mod tests {
         phases
     }
 
-    /// SE's isometric torque and maximal velocity at the initial pose, by hand from the
-    /// numbers of arm.ron: x = κ (θcc − z) with κ = −1, θcc = 0.087, z = π/2 − 0.4.
-    fn se_mh_vm_by_hand() -> (f64, f64) {
-        let x: f64 = -(0.087 - (std::f64::consts::FRAC_PI_2 - 0.4));
+    /// SE's isometric torque and maximal velocity at ACT = 1 with its CC at `theta_cc`
+    /// (joint coordinates), by hand from the numbers of arm.ron: x = κ (θcc − z) with
+    /// κ = −1, z = π/2 − 0.4; MXOO = 25°, MXSH = 4, MXSL = 0, MMAX = 80, MVER = 0.5,
+    /// MVVM = 28.
+    fn se_mh_vm_at(theta_cc: f64) -> (f64, f64) {
+        let x: f64 = -(theta_cc - (std::f64::consts::FRAC_PI_2 - 0.4));
         let u = (x - 25f64.to_radians()) / 4.0;
         let mh = (-u * u).exp() * 80.0;
         let vm = (1.0 - 0.5 * (1.0 - mh / 80.0)) * 28.0;
         (mh, vm)
+    }
+
+    /// The same at the initial pose, θcc = θ_0 = 0.087.
+    fn se_mh_vm_by_hand() -> (f64, f64) {
+        se_mh_vm_at(0.087)
     }
 
     #[test]
@@ -996,7 +1013,9 @@ mod tests {
         y[6] += delta; // the CC ahead of the joint: the SEC is stretched
         let se = arm.muscle_torques(0.0, &y, &phases)[0];
         let m = k1 * ((k2 * delta).exp() - 1.0);
-        let (mh, vm) = se_mh_vm_by_hand();
+        // The CC moved with the stretch, and Eq. 1 is evaluated at the CC angle.
+        let (mh, vm) = se_mh_vm_at(0.087 + delta);
+        assert!((se.mh - mh).abs() < 1e-12 * mh, "MH {} vs {mh}", se.mh);
         assert!((se.m_sec - m).abs() < 1e-12 * m && m > mh);
         assert_eq!(se.branch, Branch::Lengthening);
         let a = (1.0 + 0.31 * 0.5) * mh * 0.3;
@@ -1059,15 +1078,9 @@ mod tests {
             let f = |d: f64| arm.force_velocity(p, mh + d, mh);
             let (fl, bl) = f(d0 - hh);
             let (fr, br) = f(d0 + hh);
-            let (fc, bc) = f(d0);
-            assert_eq!(
-                (bl, bc, br),
-                (
-                    Branch::Lengthening,
-                    Branch::LengtheningLinear,
-                    Branch::LengtheningLinear
-                )
-            );
+            // At d0 itself (M − MH rounded) either formula may apply: they agree there.
+            let (fc, _) = f(d0);
+            assert_eq!((bl, br), (Branch::Lengthening, Branch::LengtheningLinear));
             assert!((fc - eq4).abs() < 1e-9 * eq4.abs());
             let left = (fc - fl) / hh;
             let right = (fr - fc) / hh;
@@ -1088,8 +1101,8 @@ mod tests {
         let arm = ReferenceArm::new(&model).unwrap();
         let mut rng = Lcg(11);
         let mut y = initial_state(&model);
-        for j in 0..3 {
-            y[j] += 0.3 * rng.next();
+        for th in &mut y[0..3] {
+            *th += 0.3 * rng.next();
         }
         for m in 0..6 {
             let p = &arm.muscles[m];
@@ -1220,6 +1233,7 @@ mod tests {
         phases[2] = active(0.8);
         phases[4] = MusclePhase::PASSIVE;
         let mut tested = 0;
+        let mut worst: f64 = 0.0;
         for seed in 0..20u64 {
             let y = generic_state(&arm, &model, seed);
             let mut jac = vec![0.0; dim * dim];
@@ -1246,6 +1260,7 @@ mod tests {
                 let jv: f64 = (0..dim).map(|j| jac[j * dim + i] * v[j]).sum();
                 let fd = (fp[i] - fm[i]) / (2.0 * eps);
                 let scale: f64 = (0..dim).map(|j| (jac[j * dim + i] * v[j]).abs()).sum();
+                worst = worst.max((jv - fd).abs() / (scale + 1.0));
                 assert!(
                     (jv - fd).abs() < 1e-6 * scale + 1e-6,
                     "seed {seed} row {i}: J·v {jv} vs {fd}"
@@ -1264,6 +1279,7 @@ mod tests {
                 assert!((jac[j * dim + 10] - want).abs() < 1e-8);
             }
         }
+        eprintln!("J·v against a directional difference: worst relative error {worst:.1e} over {tested} states");
         assert!(tested >= 10, "only {tested} states away from switches");
     }
 

@@ -10,8 +10,9 @@ use runtime::arm::ArmDynamics;
 use runtime::generated::{self, fixtures};
 use runtime::schedule::MusclePhase;
 
-/// Central differences of f, column by column. A column where f has a kink (a branch of
-/// the muscle model switches between y − h and y + h) is reported as `None`: there the
+/// Richardson-extrapolated central differences of f, column by column (error O(h⁴), so
+/// the comparison is limited by roundoff, not truncation). A column where f has a kink
+/// (a branch of the muscle model switches between y − h and y + h) is `None`: there the
 /// one-sided quotients disagree and no derivative exists to compare with.
 fn fd_column(
     d: &dyn ArmDynamics,
@@ -21,7 +22,7 @@ fn fd_column(
     j: usize,
 ) -> Option<Vec<f64>> {
     let n = y.len();
-    let h = 1e-6 * y[j].abs().max(1.0);
+    let h = 1e-5 * y[j].abs().max(1.0);
     let eval = |dy: f64| {
         let mut z = y.to_vec();
         z[j] += dy;
@@ -30,6 +31,7 @@ fn fd_column(
         f
     };
     let (fp, f0, fm) = (eval(h), eval(0.0), eval(-h));
+    let (fp2, fm2) = (eval(h / 2.0), eval(-h / 2.0));
     let mut col = vec![0.0; n];
     for i in 0..n {
         let fwd = (fp[i] - f0[i]) / h;
@@ -38,7 +40,9 @@ fn fd_column(
         if (fwd - bwd).abs() > 1e-2 * scale {
             return None;
         }
-        col[i] = (fp[i] - fm[i]) / (2.0 * h);
+        let d1 = (fp[i] - fm[i]) / (2.0 * h);
+        let d2 = (fp2[i] - fm2[i]) / h;
+        col[i] = (4.0 * d2 - d1) / 3.0;
     }
     Some(col)
 }
