@@ -69,14 +69,185 @@ fn ron_options() -> ron::Options {
 
 /// Parse spec text; `file` is only used in messages.
 pub fn parse_spec(text: &str, file: &Path) -> Result<ArmSpec, SpecError> {
+    // A byte-order mark is invisible in an editor, and ron does not skip it.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     ron_options()
         .from_str::<ArmSpec>(text)
-        .map_err(|e| SpecError::Parse {
-            file: file.to_path_buf(),
-            line: e.position.line,
-            column: e.position.col,
-            message: e.code.to_string(),
-        })
+        .map_err(|e| located(text, file, e))
+}
+
+/// ron's error, located for an editor: the column counts characters (ron counts bytes);
+/// an unknown or duplicate field, variant or struct name points at its first character (ron points
+/// past its last), a missing comma after the value it should follow (ron points at the
+/// next field); a missing field names where its struct opens (ron points at its end),
+/// an unexpected end or a mismatched closing bracket the bracket left open.
+fn located(text: &str, file: &Path, e: ron::error::SpannedError) -> SpecError {
+    let quoted = |names: &[&str]| {
+        let names: Vec<String> = names.iter().map(|n| format!("`{n}`")).collect();
+        names.join(", ")
+    };
+    let within = |o: &Option<String>, what: &str| {
+        o.as_ref()
+            .map_or(String::new(), |o| format!(" {what} `{o}`"))
+    };
+    let line_start = text
+        .split_inclusive('\n')
+        .take(e.position.line.saturating_sub(1))
+        .map(str::len)
+        .sum::<usize>();
+    let mut at = (line_start + e.position.col.saturating_sub(1)).min(text.len());
+    while !text.is_char_boundary(at) {
+        at -= 1;
+    }
+    let message = match &e.code {
+        ron::Error::NoSuchStructField {
+            expected,
+            found,
+            outer: o,
+        } => {
+            at = identifier_start(text, at, found);
+            format!(
+                "Unknown field `{found}`{}, expected one of {}",
+                within(o, "in"),
+                quoted(expected)
+            )
+        }
+        ron::Error::NoSuchEnumVariant {
+            expected,
+            found,
+            outer: o,
+        } => {
+            at = identifier_start(text, at, found);
+            format!(
+                "Unknown variant `{found}`{}, expected one of {}",
+                within(o, "of enum"),
+                quoted(expected)
+            )
+        }
+        ron::Error::DuplicateStructField { field, outer: o } => {
+            at = identifier_start(text, at, field);
+            format!("Duplicate field `{field}`{}", within(o, "in"))
+        }
+        ron::Error::ExpectedDifferentStructName { found, .. } => {
+            at = identifier_start(text, at, found);
+            e.code.to_string()
+        }
+        ron::Error::ExpectedComma => {
+            // Where the comma belongs: after the previous value, not at the next field.
+            at = text[..at].trim_end().len();
+            e.code.to_string()
+        }
+        ron::Error::MissingStructField { field, outer: o } => {
+            let opened = opening_bracket(&text[..at])
+                .filter(|_| text[at..].starts_with(')'))
+                .map_or(String::new(), |open| {
+                    let (l, c) = line_column(text, open);
+                    format!(" (the struct opened at {l}:{c})")
+                });
+            format!("Missing field `{field}`{}{opened}", within(o, "in"))
+        }
+        ron::Error::Eof => match opening_bracket(text) {
+            Some(open) => {
+                let (l, c) = line_column(text, open);
+                format!(
+                    "{} (the `{}` opened at {l}:{c} is not closed)",
+                    e.code,
+                    &text[open..=open]
+                )
+            }
+            None => e.code.to_string(),
+        },
+        code => {
+            let closer = text[at..].chars().next().filter(|c| ")]}".contains(*c));
+            let opener = opening_bracket(&text[..at]);
+            match (closer, opener) {
+                (Some(close), Some(open))
+                    if !matches!(
+                        (&text[open..=open], close),
+                        ("(", ')') | ("[", ']') | ("{", '}')
+                    ) =>
+                {
+                    let (l, c) = line_column(text, open);
+                    format!(
+                        "{code} (`{close}` does not close the `{}` opened at {l}:{c})",
+                        &text[open..=open]
+                    )
+                }
+                _ => code.to_string(),
+            }
+        }
+    };
+    let (line, column) = line_column(text, at);
+    SpecError::Parse {
+        file: file.to_path_buf(),
+        line,
+        column,
+        message,
+    }
+}
+
+/// Where the identifier `name` that ends at `end` begins (`end` if it is not there).
+fn identifier_start(text: &str, end: usize, name: &str) -> usize {
+    match text[..end].strip_suffix(name) {
+        Some(before) => before.strip_suffix("r#").unwrap_or(before).len(),
+        None => end,
+    }
+}
+
+/// 1-based line and character column of byte offset `at`.
+fn line_column(text: &str, at: usize) -> (usize, usize) {
+    let before = &text[..at];
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    (
+        before.matches('\n').count() + 1,
+        before[line_start..].chars().count() + 1,
+    )
+}
+
+/// Byte offset of the innermost bracket still open at the end of `text`, skipping
+/// strings, character literals and comments.
+fn opening_bracket(text: &str) -> Option<usize> {
+    let b = text.as_bytes();
+    let mut open = Vec::new();
+    let mut i = 0;
+    while i < b.len() {
+        match b[i] {
+            b'(' | b'[' | b'{' => open.push(i),
+            b')' | b']' | b'}' => {
+                open.pop();
+            }
+            q @ (b'"' | b'\'') => {
+                i += 1;
+                while i < b.len() && b[i] != q {
+                    i += if b[i] == b'\\' { 2 } else { 1 };
+                }
+            }
+            b'/' if b.get(i + 1) == Some(&b'/') => {
+                while i < b.len() && b[i] != b'\n' {
+                    i += 1;
+                }
+            }
+            b'/' if b.get(i + 1) == Some(&b'*') => {
+                let mut depth = 0;
+                while i < b.len() {
+                    if b[i..].starts_with(b"/*") {
+                        depth += 1;
+                        i += 1;
+                    } else if b[i..].starts_with(b"*/") {
+                        depth -= 1;
+                        i += 1;
+                        if depth == 0 {
+                            break;
+                        }
+                    }
+                    i += 1;
+                }
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    open.pop()
 }
 
 /// Parse and validate spec text.

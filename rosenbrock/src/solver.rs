@@ -20,6 +20,9 @@ pub struct Rosenbrock {
     fixed_stages: usize,
 }
 
+/// Consecutive rejected steps after which the step size is declared too small.
+const MAX_REJECTIONS: usize = 40;
+
 /// State of the step-size controller within one piece.
 struct Controller {
     /// Accepted steps in this piece.
@@ -609,12 +612,16 @@ where
         zeros.fill(0.0);
         let d0 = weighted_rms(o, y, y, w.scratch.as_ref());
         let d1 = weighted_rms(o, w.f0.as_ref(), y, w.scratch.as_ref());
+        // A tolerance far below a component's f can make d1 overflow and h0 vanish;
+        // fall back to a millionth of the piece then.
+        let fallback = 1e-6 * cap;
         let h0 = if d0 < 1e-5 || d1 < 1e-5 {
             1e-6
         } else {
             0.01 * d0 / d1
         }
         .min(cap);
+        let h0 = if h0 > 0.0 { h0 } else { fallback };
         let ys = w.y_stage.as_mut();
         let f0 = w.f0.as_ref();
         for k in 0..n {
@@ -639,7 +646,12 @@ where
         } else {
             (0.01 / dm).powf(1.0 / (p + 1.0))
         };
-        (100.0 * h0).min(h1).min(cap)
+        let h = (100.0 * h0).min(h1).min(cap);
+        if h > 0.0 {
+            h
+        } else {
+            fallback
+        }
     }
 
     /// Error-controlled steps over [t, end], landing exactly on `end`.
@@ -670,6 +682,7 @@ where
             rejected: false,
         };
         let mut singular_in_a_row = 0;
+        let mut rejected_in_a_row = 0;
         let mut last_failure_non_finite = false;
         loop {
             if self.stats.steps() >= max_steps {
@@ -681,8 +694,12 @@ where
             if last {
                 h = end - *t;
             }
+            // Shorter steps than 16 roundoff units of t cannot move t. Near t = 0 that
+            // floor vanishes, so also give up after MAX_REJECTIONS rejections in a
+            // row (h cut by at least 5^40 ≈ 1e28): an error estimate that does not
+            // shrink with h is roundoff, not truncation error.
             let h_floor = h_min.max(16.0 * f64::EPSILON * t.abs());
-            if h < h_floor && !last {
+            if (h < h_floor || rejected_in_a_row > MAX_REJECTIONS) && !last {
                 let kind = if last_failure_non_finite {
                     ErrorKind::NonFiniteState { what: "state" }
                 } else {
@@ -691,6 +708,7 @@ where
                 return Err(self.fail(*t, kind));
             }
             self.prepare(w, *t, y)?;
+            last_failure_non_finite = false;
             let err = match self.attempt(w, *t, y, h, stages) {
                 Ok(()) => {
                     singular_in_a_row = 0;
@@ -707,9 +725,11 @@ where
                     ctl.rejected = true;
                     continue;
                 }
-                Err(StepFailure::NonFinite) => f64::INFINITY,
+                Err(StepFailure::NonFinite) => {
+                    last_failure_non_finite = true;
+                    f64::INFINITY
+                }
             };
-            last_failure_non_finite = !err.is_finite();
             // fac = h / h_new from the error alone; bounded so h_new ∈ [fac_min h, fac_max h].
             let fac_of = |e: f64| (e.powf(expo) / safety).clamp(1.0 / fac_max, 1.0 / fac_min);
             let mut fac = fac_of(err);
@@ -724,6 +744,7 @@ where
                 ctl.h_acc = h;
                 ctl.err_acc = err.max(1e-2);
                 ctl.accepted += 1;
+                rejected_in_a_row = 0;
                 let t_new = if last { end } else { *t + h };
                 self.stats.record_step(h, last);
                 self.accept(w, *t, y, h, t_new, stages);
@@ -739,6 +760,7 @@ where
                 h = h_new;
             } else {
                 self.stats.rejected += 1;
+                rejected_in_a_row += 1;
                 ctl.rejected = true;
                 h /= fac;
             }

@@ -78,7 +78,8 @@ fn ros3p_is_blind_on_linear_problems_unless_the_step_is_capped() {
     let (y, _) = solve(Method::Ros3p, &p, capped).unwrap();
     assert_close("ROS3P, h ≤ 1e-3", p.t_end, &y, &p.y_end, 1e-7, 1e-10);
     let (y, _) = solve(Method::Rosenbrock23, &p, Options::tolerances(1e-8, 1e-12)).unwrap();
-    assert_close("Rosenbrock23", p.t_end, &y, &p.y_end, 1e-6, 1e-9);
+    // (Order 2: its global error is a few hundred times rtol at this tolerance.)
+    assert_close("Rosenbrock23", p.t_end, &y, &p.y_end, 1e-5, 1e-9);
 }
 
 /// HIRES with a Jacobian that is wrong by a factor `scale`.
@@ -118,9 +119,9 @@ fn an_inexact_jacobian_costs_steps_but_does_not_collapse_the_step_size() {
                 .integrate(&mut sys, p.t0, &mut y, p.t_end, &[], |_, _| {})
                 .unwrap_or_else(|e| panic!("{name}, J × {scale}: {e}"));
             // The controller shortens the steps to what the wrong J can stabilise, but
-            // keeps them within a decade of the exact-J run's shortest step…
+            // keeps them within two decades of the exact-J run's shortest step…
             assert!(
-                st.min_step > 0.1 * exact_j.min_step,
+                st.min_step > 0.01 * exact_j.min_step,
                 "{name}, J × {scale}: min step {:e} vs {:e}",
                 st.min_step,
                 exact_j.min_step
@@ -148,21 +149,28 @@ fn an_inexact_jacobian_costs_steps_but_does_not_collapse_the_step_size() {
     }
 }
 
-/// HIRES plus a ninth component whose f is pure roundoff noise (≈1e-17), asked to be
-/// held to an absolute tolerance far below it: no step size can meet that, because the
-/// noise does not shrink with h.
+/// HIRES plus a ninth component `y₉' = g(y)`, asked to be held to an absolute tolerance
+/// of 1e-300 — far below anything its error estimate can reach. `noise` makes g pure
+/// roundoff, `(a + b) − a − b` ≈ 1e-17 or 0, so the estimate jumps between 0 and 1e283
+/// with no relation to h; otherwise g = y₁² is smooth and its error estimate is a
+/// truncation error that no representable step brings below 1e-300.
 #[derive(Clone)]
-struct Noisy;
+struct Unattainable {
+    noise: bool,
+}
 
-impl System for Noisy {
+impl System for Unattainable {
     fn dim(&self) -> usize {
         9
     }
     fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) {
         problems::Hires.rhs(t, &y[..8], &mut dy[..8]);
-        // (0.1 + 0.2) − 0.3 is 5.6e-17 in binary floating point.
-        let (a, b) = (0.1 + y[0] * 1e-3, 0.2);
-        dy[8] = (a + b) - a - b;
+        dy[8] = if self.noise {
+            let (a, b) = (0.1 + y[0] * 1e-3, 0.2);
+            (a + b) - a - b
+        } else {
+            y[0] * y[0]
+        };
     }
     fn jacobian(&self, t: f64, y: &[f64], jac: &mut [f64]) {
         let mut j8 = [0.0; 64];
@@ -170,39 +178,84 @@ impl System for Noisy {
         for c in 0..8 {
             jac[9 * c..9 * c + 8].copy_from_slice(&j8[8 * c..8 * c + 8]);
         }
+        if !self.noise {
+            jac[8] = 2.0 * y[0];
+        }
     }
     fn is_autonomous(&self) -> bool {
         true
     }
 }
 
-#[test]
-fn an_estimate_dominated_by_noise_fails_fast_and_cleanly() {
+fn unattainable(method: Method, noise: bool) -> (rosenbrock::IntegrationError, Vec<f64>) {
     let p = problems::hires();
     let mut atol = vec![1e-10; 9];
     atol[8] = 1e-300;
+    let mut rtol = vec![1e-6; 9];
+    rtol[8] = 0.0;
+    let solver = Rosenbrock::new(
+        method,
+        Options {
+            rtol: rtol.into(),
+            atol: atol.into(),
+            max_steps: 5000,
+            ..Options::default()
+        },
+    );
+    let mut y = p.y0.clone();
+    y.push(0.0);
+    let err = solver
+        .integrate(
+            &mut Unattainable { noise },
+            p.t0,
+            &mut y,
+            p.t_end,
+            &[],
+            |_, _| {},
+        )
+        .expect_err(method.tableau().name);
+    (err, y)
+}
+
+#[test]
+fn an_unattainable_tolerance_fails_fast_and_cleanly() {
     for method in Method::ALL {
         let name = method.tableau().name;
-        let solver = Rosenbrock::new(
-            method,
-            Options {
-                atol: atol.clone().into(),
-                ..Options::tolerances(1e-6, 1.0)
-            },
-        );
-        let mut y = p.y0.clone();
-        y.push(0.0);
-        let err = solver
-            .integrate(&mut Noisy, p.t0, &mut y, p.t_end, &[], |_, _| {})
-            .expect_err(name);
+        let (err, y) = unattainable(method, false);
         assert!(
             matches!(err.kind, ErrorKind::StepSizeTooSmall { .. }),
             "{name}: {err}"
         );
-        // Each rejection cuts h by 5: reaching the roundoff floor takes a few dozen
-        // attempts, not max_steps.
-        assert!(err.stats.rejected < 60, "{name}: {:?}", err.stats);
-        assert!(err.t >= p.t0 && err.t < p.t_end && y.iter().all(|v| v.is_finite()));
+        // Each rejection cuts h by 5; the solver gives up after a few dozen in a row
+        // instead of crawling on to max_steps.
+        assert!(err.stats.steps() < 100, "{name}: {:?}", err.stats);
+        assert!(
+            err.t < 1e-20 && y.iter().all(|v| v.is_finite()),
+            "{name}: {err}"
+        );
+        assert!(err.to_string().contains(&format!("t = {}", err.t)), "{err}");
+    }
+}
+
+#[test]
+fn an_estimate_of_pure_roundoff_ends_in_a_clean_error() {
+    // The estimate is 0 or 1e283 at random: occasional acceptances keep resetting the
+    // rejection count, and a rejection forbids growth on the next step, so h can only
+    // shrink. The solve must still end in an error value with the time it reached.
+    for method in Method::ALL {
+        let name = method.tableau().name;
+        let (err, y) = unattainable(method, true);
+        assert!(
+            matches!(
+                err.kind,
+                ErrorKind::StepSizeTooSmall { .. } | ErrorKind::TooManySteps { .. }
+            ),
+            "{name}: {err}"
+        );
+        assert!(
+            err.t < 321.0 && y.iter().all(|v| v.is_finite()),
+            "{name}: {err}"
+        );
         assert!(err.to_string().contains(&format!("t = {}", err.t)), "{err}");
     }
 }

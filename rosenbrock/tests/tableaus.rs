@@ -312,3 +312,25 @@ mod num {
         }
     }
 }
+
+#[test]
+fn ros3p_embedded_formula_has_the_same_stability_function() {
+    // The root of ROS3P's blind error estimate on linear problems (robustness.rs): with
+    // β₂₁ = α₂₁ + γ₂₁ = 0 the first two stages coincide on y' = λy, and the order-2
+    // conditions then force R̂ = R. The other methods' estimates see linear errors.
+    for method in Method::ALL {
+        let tab = method.tableau();
+        let diff = [-0.1, -1.0, -10.0, -100.0]
+            .map(|z| {
+                let z = num::Complex::real(z);
+                (stability(&tab, z, false) - stability(&tab, z, true)).abs()
+            })
+            .into_iter()
+            .fold(0.0, f64::max);
+        if method == Method::Ros3p {
+            assert!(diff < 1e-14, "ROS3P: R − R̂ = {diff:e}");
+        } else {
+            assert!(diff > 1e-4, "{}: R − R̂ = {diff:e}", tab.name);
+        }
+    }
+}

@@ -29,6 +29,24 @@ pub trait ArmDynamics {
     fn jacobian(&self, t: f64, y: &[f64], phases: &[MusclePhase], jac: &mut [f64]);
     /// ∂f/∂t (only the activations depend on t).
     fn time_derivative(&self, t: f64, y: &[f64], phases: &[MusclePhase], dfdt: &mut [f64]);
+    /// Each muscle's activation, torques and CC velocity at (t, y).
+    fn muscle_outputs(&self, t: f64, y: &[f64], phases: &[MusclePhase], out: &mut [MuscleOutput]);
+}
+
+/// One muscle at one instant. Torques are in the muscle's action frame (positive pulls
+/// the joint toward the muscle's side); its torque on the joint is `sign · torque_nm`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct MuscleOutput {
+    /// ACT (0..1).
+    pub activation: f64,
+    /// SEC torque, equal to the CC torque (N·m); 0 when passive.
+    pub sec_torque_nm: f64,
+    /// PEC torque (N·m).
+    pub pec_torque_nm: f64,
+    /// SEC + PEC (N·m): what Table M3's limit applies to.
+    pub torque_nm: f64,
+    /// CC angular velocity (rad/s), shortening positive.
+    pub cc_velocity_rad_s: f64,
 }
 
 /// An [`ArmDynamics`] driven through the pieces of one schedule.

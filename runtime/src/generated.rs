@@ -73,6 +73,24 @@ macro_rules! generated_model {
                 fn time_derivative(&self, t: f64, y: &[f64], ph: &[super::MusclePhase], dfdt: &mut [f64]) {
                     Arm::time_derivative(self, t, y.try_into().unwrap(), ph.try_into().unwrap(), dfdt.try_into().unwrap())
                 }
+                fn muscle_outputs(
+                    &self,
+                    t: f64,
+                    y: &[f64],
+                    ph: &[super::MusclePhase],
+                    out: &mut [crate::arm::MuscleOutput],
+                ) {
+                    let o = Arm::outputs(self, t, y.try_into().unwrap(), ph.try_into().unwrap());
+                    for (k, m) in out.iter_mut().enumerate() {
+                        *m = crate::arm::MuscleOutput {
+                            activation: o.activation[k],
+                            sec_torque_nm: o.sec_torque_nm[k],
+                            pec_torque_nm: o.pec_torque_nm[k],
+                            torque_nm: o.muscle_torque_nm[k],
+                            cc_velocity_rad_s: o.cc_velocity_rad_s[k],
+                        };
+                    }
+                }
             }
         }
     };

@@ -3,7 +3,9 @@
 
 pub mod arm;
 pub mod generated;
+pub mod kinematics;
 pub mod reference;
 pub mod schedule;
+pub mod throw;
 
 pub use rosenbrock as integrate;

@@ -526,6 +526,24 @@ impl ArmDynamics for ReferenceArm {
         self.muscles[m].s
     }
 
+    fn muscle_outputs(
+        &self,
+        t: f64,
+        y: &[f64],
+        phases: &[MusclePhase],
+        out: &mut [crate::arm::MuscleOutput],
+    ) {
+        for (o, m) in out.iter_mut().zip(self.muscle_torques(t, y, phases)) {
+            *o = crate::arm::MuscleOutput {
+                activation: m.activation,
+                sec_torque_nm: m.m_sec,
+                pec_torque_nm: m.m_pec,
+                torque_nm: m.m_total,
+                cc_velocity_rad_s: m.cc_rate,
+            };
+        }
+    }
+
     fn rhs(&self, t: f64, y: &[f64], phases: &[MusclePhase], dy: &mut [f64]) {
         self.eval(t, y, phases, dy, None);
     }

@@ -1,0 +1,74 @@
+//! The stack path allocates nothing: a counting global allocator sees zero allocations
+//! during a whole HIRES solve with dense output. (Own binary with `harness = false`, so
+//! no test-harness thread allocates concurrently.)
+
+use rosenbrock::problems;
+use rosenbrock::{Method, Options, Rosenbrock};
+use std::alloc::{GlobalAlloc, Layout, System as SystemAlloc};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { SystemAlloc.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { SystemAlloc.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn main() {
+    let p = problems::hires();
+    let samples: Vec<f64> = (0..=3218).map(|k| f64::from(k) * 0.1).collect();
+    let mut failures = 0;
+    for method in Method::ALL {
+        let solver = Rosenbrock::new(method, Options::tolerances(1e-6, 1e-10));
+        let mut sys = p.system.clone();
+        let mut y = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0057];
+        let mut checksum = 0.0;
+        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        let stats = solver
+            .integrate_sized(&mut sys, p.t0, &mut y, p.t_end, &samples, |_, yt| {
+                checksum += yt[0]
+            })
+            .expect("HIRES solves");
+        let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
+        let ok = during == 0 && stats.accepted > 0 && checksum > 0.0;
+        println!(
+            "test {} stack path allocations ... {} ({during} allocations in {} steps)",
+            method.tableau().name,
+            if ok { "ok" } else { "FAILED" },
+            stats.accepted
+        );
+        failures += usize::from(!ok);
+        // The heap path, for contrast, allocates its workspace once plus one matrix per LU.
+        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        let mut yv = p.y0.clone();
+        let stats = solver
+            .integrate(&mut sys, p.t0, &mut yv, p.t_end, &[], |_, _| {})
+            .unwrap();
+        let heap = ALLOCATIONS.load(Ordering::Relaxed) - before;
+        let ok = heap > 0 && heap <= 30 + stats.lu_factorizations;
+        println!(
+            "test {} heap path allocations ... {} ({heap} for {} LUs)",
+            method.tableau().name,
+            if ok { "ok" } else { "FAILED" },
+            stats.lu_factorizations
+        );
+        failures += usize::from(!ok);
+    }
+    println!(
+        "{} passed, {failures} failed",
+        2 * Method::ALL.len() - failures
+    );
+    if failures > 0 {
+        std::process::exit(1);
+    }
+}

@@ -1,0 +1,315 @@
+//! One simulated throw, the thesis's way (Chapter 2, III): the arm from its initial pose
+//! under an activation schedule, sampled at a fixed interval from dense output; at every
+//! sample the range the ball would reach if released then; the release is the sample of
+//! greatest range; the throw is unacceptable if before (or at) release a joint passes a
+//! Table M3 angle limit or a muscle's torque passes its Table M3 limit.
+
+use model_spec::Model;
+use rosenbrock::{IntegrationError, Rosenbrock};
+use serde::Serialize;
+
+use crate::arm::{initial_state, ArmDynamics, ArmSystem, MuscleOutput};
+use crate::kinematics::{projectile_range, Chain};
+use crate::schedule::{model_pieces, Schedule};
+
+/// How much of the motion to keep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Detail {
+    /// Only the release and the limits: what a batch needs.
+    Summary,
+    /// Also the sampled trajectory, `per_interval` samples per release interval (finer
+    /// sampling makes the analyses' integrals of power more accurate).
+    Trajectory { per_interval: usize },
+}
+
+/// Which Table M3 limit was passed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Violation {
+    /// e.g. `shoulder min_angle_rad` or `SE torque_limit_nm`.
+    pub limit: String,
+    /// The limit's value (rad or N·m).
+    pub limit_value: f64,
+    /// First sample past the limit (s).
+    pub first_time_s: f64,
+    /// Largest excess before release (rad or N·m, ≥ 0) and when.
+    pub max_excess: f64,
+    pub max_excess_time_s: f64,
+}
+
+impl std::fmt::Display for Violation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let unit = if self.limit.ends_with("_nm") {
+            "N·m"
+        } else {
+            "rad"
+        };
+        write!(
+            f,
+            "{} = {} passed at {:.3} s, by up to {:.4} {unit} (at {:.3} s)",
+            self.limit,
+            self.limit_value,
+            self.first_time_s,
+            self.max_excess,
+            self.max_excess_time_s
+        )
+    }
+}
+
+/// Integrator work for one throw.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Work {
+    pub steps_accepted: usize,
+    pub steps_rejected: usize,
+    pub rhs_evals: usize,
+    pub jacobian_evals: usize,
+    pub lu_factorizations: usize,
+}
+
+impl From<rosenbrock::Stats> for Work {
+    fn from(s: rosenbrock::Stats) -> Self {
+        Work {
+            steps_accepted: s.accepted,
+            steps_rejected: s.rejected,
+            rhs_evals: s.rhs_evals,
+            jacobian_evals: s.jacobian_evals,
+            lu_factorizations: s.lu_factorizations,
+        }
+    }
+}
+
+/// The sampled motion: `states[k * dim .. (k + 1) * dim]` at `times_s[k]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trajectory {
+    pub dim: usize,
+    pub times_s: Vec<f64>,
+    pub states: Vec<f64>,
+}
+
+impl Trajectory {
+    pub fn len(&self) -> usize {
+        self.times_s.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.times_s.is_empty()
+    }
+    pub fn state(&self, k: usize) -> &[f64] {
+        &self.states[k * self.dim..(k + 1) * self.dim]
+    }
+}
+
+/// A simulated throw.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Throw {
+    pub release_time_s: f64,
+    /// Horizontal distance from the release point to the landing plane (m).
+    pub range_m: f64,
+    pub release_speed_m_s: f64,
+    /// Above the horizontal (degrees).
+    pub release_angle_deg: f64,
+    /// Ball position at release, from the shoulder (m).
+    pub release_position_m: [f64; 2],
+    pub release_velocity_m_s: [f64; 2],
+    pub joint_angles_rad: Vec<f64>,
+    pub joint_velocities_rad_s: Vec<f64>,
+    pub acceptable: bool,
+    /// Every limit passed before release, earliest first.
+    pub violations: Vec<Violation>,
+    /// The greatest range came at the last sample: the throw may not have peaked yet.
+    pub release_at_end: bool,
+    /// Per muscle: the largest |torque| up to release (N·m) and when (s).
+    pub peak_torque_nm: Vec<f64>,
+    pub peak_torque_time_s: Vec<f64>,
+    pub work: Work,
+    #[serde(skip)]
+    pub trajectory: Option<Trajectory>,
+    /// Index of the release in the trajectory (when kept).
+    #[serde(skip)]
+    pub release_sample: usize,
+}
+
+/// A throw whose integration failed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ThrowError {
+    /// When it failed (s).
+    pub time_s: f64,
+    pub reason: String,
+}
+
+impl std::fmt::Display for ThrowError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "integration failed at t = {:.6} s: {}",
+            self.time_s, self.reason
+        )
+    }
+}
+
+impl std::error::Error for ThrowError {}
+
+impl From<IntegrationError> for ThrowError {
+    fn from(e: IntegrationError) -> Self {
+        ThrowError {
+            time_s: e.t,
+            reason: e.to_string(),
+        }
+    }
+}
+
+/// The release sampling times 0, Δ, 2Δ, … up to the end of the throw, each subdivided
+/// `per` times.
+fn sample_times(model: &Model, per: usize) -> Vec<f64> {
+    let dt = model.sample_interval_s / per as f64;
+    let n = (model.end_time_s / dt + 1e-9).floor() as usize;
+    (0..=n).map(|k| k as f64 * dt).collect()
+}
+
+/// Simulate one throw of `model` under `schedule` with the equations `dynamics`.
+pub fn simulate<D: ArmDynamics>(
+    model: &Model,
+    dynamics: D,
+    schedule: &Schedule,
+    solver: &Rosenbrock,
+    detail: Detail,
+) -> Result<Throw, ThrowError> {
+    let per = match detail {
+        Detail::Summary => 1,
+        Detail::Trajectory { per_interval } => per_interval.max(1),
+    };
+    let times = sample_times(model, per);
+    let dim = dynamics.dim();
+    let mut system = ArmSystem::new(dynamics, model_pieces(model, schedule));
+    let mut y = initial_state(model);
+    let mut states = Vec::with_capacity(times.len() * dim);
+    let stats = solver.integrate(
+        &mut system,
+        0.0,
+        &mut y,
+        model.end_time_s,
+        &times,
+        |_, y| states.extend_from_slice(y),
+    )?;
+    if states.len() != times.len() * dim {
+        return Err(ThrowError {
+            time_s: model.end_time_s,
+            reason: format!(
+                "the integrator returned {} samples, {} were asked for",
+                states.len() / dim,
+                times.len()
+            ),
+        });
+    }
+    let traj = Trajectory {
+        dim,
+        times_s: times,
+        states,
+    };
+    let mut throw = evaluate(model, &system, &traj, per);
+    throw.work = stats.into();
+    if let Detail::Trajectory { .. } = detail {
+        throw.trajectory = Some(traj);
+    }
+    Ok(throw)
+}
+
+/// Release, range and limits of a sampled motion. Release candidates are every
+/// `per`-th sample (the spec's interval).
+fn evaluate<D: ArmDynamics>(
+    model: &Model,
+    system: &ArmSystem<D>,
+    traj: &Trajectory,
+    per: usize,
+) -> Throw {
+    let chain = Chain::from_model(model);
+    let n = model.n_segments();
+    let g = model.gravity_m_s2;
+    let plane = model.landing_plane_below_shoulder_m;
+
+    // Release: the candidate sample of greatest range (the first, on ties).
+    let mut best = (0usize, f64::NEG_INFINITY);
+    let mut k = 0;
+    while k < traj.len() {
+        let (p, v) = chain.ball(traj.state(k));
+        let r = projectile_range(p, v, g, plane);
+        if r > best.1 {
+            best = (k, r);
+        }
+        k += per;
+    }
+    let (rk, range_m) = best;
+    let last_candidate = ((traj.len() - 1) / per) * per;
+    let y = traj.state(rk);
+    let (pos, vel) = chain.ball(y);
+
+    // Limits, at every sample up to and including release.
+    let mut violations: Vec<Violation> = Vec::new();
+    let mut note = |limit: String, limit_value: f64, t: f64, excess: f64| match violations
+        .iter_mut()
+        .find(|v| v.limit == limit)
+    {
+        Some(v) => {
+            if excess > v.max_excess {
+                v.max_excess = excess;
+                v.max_excess_time_s = t;
+            }
+        }
+        None => violations.push(Violation {
+            limit,
+            limit_value,
+            first_time_s: t,
+            max_excess: excess,
+            max_excess_time_s: t,
+        }),
+    };
+    let nm = model.n_muscles();
+    let mut out = vec![MuscleOutput::default(); nm];
+    let mut peak = vec![(0.0f64, 0.0f64); nm];
+    for k in 0..=rk {
+        let t = traj.times_s[k];
+        let y = traj.state(k);
+        for (j, s) in model.segments.iter().enumerate() {
+            let (lo, hi) = (s.joint.min_angle_rad, s.joint.max_angle_rad);
+            if y[j] < lo {
+                note(format!("{} min_angle_rad", s.joint.name), lo, t, lo - y[j]);
+            } else if y[j] > hi {
+                note(format!("{} max_angle_rad", s.joint.name), hi, t, y[j] - hi);
+            }
+        }
+        let phases = &system.pieces()[system.piece_at(t)].muscles;
+        system.dynamics.muscle_outputs(t, y, phases, &mut out);
+        for (i, mu) in model.muscles.iter().enumerate() {
+            let m = out[i].torque_nm.abs();
+            if m > peak[i].0 {
+                peak[i] = (m, t);
+            }
+            if m > mu.torque_limit_nm {
+                note(
+                    format!("{} torque_limit_nm", mu.name),
+                    mu.torque_limit_nm,
+                    t,
+                    m - mu.torque_limit_nm,
+                );
+            }
+        }
+    }
+    violations.sort_by(|a, b| a.first_time_s.total_cmp(&b.first_time_s));
+
+    Throw {
+        release_time_s: traj.times_s[rk],
+        range_m,
+        release_speed_m_s: vel[0].hypot(vel[1]),
+        release_angle_deg: vel[1].atan2(vel[0]).to_degrees(),
+        release_position_m: pos,
+        release_velocity_m_s: vel,
+        joint_angles_rad: y[..n].to_vec(),
+        joint_velocities_rad_s: y[n..2 * n].to_vec(),
+        acceptable: violations.is_empty(),
+        violations,
+        release_at_end: rk == last_candidate,
+        peak_torque_nm: peak.iter().map(|p| p.0).collect(),
+        peak_torque_time_s: peak.iter().map(|p| p.1).collect(),
+        work: Work::default(),
+        trajectory: None,
+        release_sample: rk,
+    }
+}
