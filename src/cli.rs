@@ -3,7 +3,10 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use model_spec::{Model, SpecError};
+use model_spec::{ArmSpec, Model, ScheduleEntry, SpecError};
+use rosenbrock::{Method, Options, Rosenbrock};
+use runtime::generated::arm::Arm;
+use runtime::throw::{simulate, Detail, Throw};
 
 /// A failure, with the exit code it maps to.
 #[derive(Debug)]
@@ -135,4 +138,206 @@ pub fn codegen(spec: Option<&Path>) -> Result<(), Failure> {
         }
     }
     Ok(())
+}
+
+/// The spec, the schedule and the solver of one throw, from the command line.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ModelArgs {
+    /// The spec (RON). Default: the bundled thesis arm.
+    #[arg(long)]
+    pub spec: Option<PathBuf>,
+    /// Switch a muscle on at ON seconds (and off at OFF), replacing its schedule in the
+    /// spec. Repeatable: `--muscle SE=0.2 --muscle SF=0:0.1`.
+    #[arg(long = "muscle", value_name = "NAME=ON[:OFF]")]
+    pub muscles: Vec<String>,
+    /// Override a number of the spec, e.g. `--set muscles.SE.mmax_nm=88`. Repeatable.
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub sets: Vec<String>,
+    /// Integration method: rodas5p, rodas4, ros3p, rosenbrock23.
+    #[arg(long, default_value = "rodas5p")]
+    pub method: String,
+    /// Relative tolerance of the integrator (absolute: rtol/100, in rad and rad/s).
+    #[arg(long, default_value_t = 1e-8)]
+    pub rtol: f64,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct ThrowArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Print one JSON object instead of the summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn parse_method(name: &str) -> Result<Method, Failure> {
+    match name.to_ascii_lowercase().as_str() {
+        "rodas5p" => Ok(Method::Rodas5P),
+        "rodas4" => Ok(Method::Rodas4),
+        "ros3p" => Ok(Method::Ros3p),
+        "rosenbrock23" => Ok(Method::Rosenbrock23),
+        _ => Err(Failure::Input(format!(
+            "--method {name}: unknown method (rodas5p, rodas4, ros3p, rosenbrock23)"
+        ))),
+    }
+}
+
+pub fn solver(method: Method, rtol: f64) -> Result<Rosenbrock, Failure> {
+    if !(rtol.is_finite() && rtol > 0.0 && rtol < 1.0) {
+        return Err(Failure::Input(format!("--rtol {rtol}: must be in (0, 1)")));
+    }
+    Ok(Rosenbrock::new(method, Options::tolerances(rtol, rtol * 1e-2)))
+}
+
+/// `NAME=ON[:OFF]` → a schedule entry.
+fn parse_muscle(arg: &str) -> Result<ScheduleEntry, Failure> {
+    let bad = |why: &str| Failure::Input(format!("--muscle {arg}: {why} (expected NAME=ON[:OFF], times in s)"));
+    let (name, times) = arg.split_once('=').ok_or_else(|| bad("no `=`"))?;
+    let (on, off) = match times.split_once(':') {
+        Some((on, off)) => (on, Some(off)),
+        None => (times, None),
+    };
+    let num = |s: &str| -> Result<f64, Failure> {
+        s.trim().parse::<f64>().map_err(|_| bad(&format!("`{s}` is not a number")))
+    };
+    Ok(ScheduleEntry {
+        muscle: name.trim().to_string(),
+        on_s: num(on)?,
+        off_s: off.map(num).transpose()?,
+    })
+}
+
+/// The spec with the command line's overrides, validated (every broken rule at once).
+pub fn model_from_args(a: &ModelArgs) -> Result<(PathBuf, ArmSpec, Model), Failure> {
+    let (path, mut spec, _) = load(a.spec.as_deref())?;
+    for s in &a.sets {
+        model_spec::apply_override(&mut spec, s)?;
+    }
+    let mut replaced: Vec<String> = Vec::new();
+    for arg in &a.muscles {
+        let e = parse_muscle(arg)?;
+        if !spec.muscles.iter().any(|m| m.name == e.muscle) {
+            let names: Vec<&str> = spec.muscles.iter().map(|m| m.name.as_str()).collect();
+            return Err(Failure::Input(format!(
+                "--muscle {arg}: no muscle named {:?} (muscles: {})",
+                e.muscle,
+                names.join(", ")
+            )));
+        }
+        // The first --muscle for a muscle replaces its schedule; later ones add to it.
+        if !replaced.contains(&e.muscle) {
+            spec.schedule.retain(|s| s.muscle != e.muscle);
+            replaced.push(e.muscle.clone());
+        }
+        spec.schedule.push(e);
+    }
+    let model = model_spec::check(&spec, &path)?;
+    Ok((path, spec, model))
+}
+
+/// The compiled equations for a run-time model (refused if its structure differs).
+pub fn compiled_arm(m: &Model) -> Result<Arm, Failure> {
+    Arm::from_model(m).map_err(|e| Failure::Input(e.to_string()))
+}
+
+pub fn throw(a: &ThrowArgs) -> Result<(), Failure> {
+    let (path, _, model) = model_from_args(&a.model)?;
+    let method = parse_method(&a.model.method)?;
+    let solver = solver(method, a.model.rtol)?;
+    let arm = compiled_arm(&model)?;
+    let th = simulate(&model, arm, &model.schedule, &solver, Detail::Summary)
+        .map_err(|e| Failure::Internal(format!("{}: the throw failed: {e}", path.display())))?;
+    if a.json {
+        let mut v = serde_json::to_value(&th).map_err(|e| Failure::Internal(e.to_string()))?;
+        let extra = serde_json::json!({
+            "spec": path.display().to_string(),
+            "method": format!("{method:?}"),
+            "rtol": a.model.rtol,
+            "joints": model.segments.iter().map(|s| s.joint.name.clone()).collect::<Vec<_>>(),
+            "muscles": model.muscles.iter().map(|m| m.name.clone()).collect::<Vec<_>>(),
+            "schedule": schedule_text(&model),
+        });
+        if let (Some(o), Some(e)) = (v.as_object_mut(), extra.as_object()) {
+            o.extend(e.clone());
+        }
+        println!("{v}");
+    } else {
+        print!("{}", throw_summary(&path, &model, &th, method, a.model.rtol));
+    }
+    Ok(())
+}
+
+fn schedule_text(m: &Model) -> Vec<String> {
+    m.muscles
+        .iter()
+        .enumerate()
+        .map(|(k, mu)| {
+            let acts: Vec<String> = m.schedule[k]
+                .iter()
+                .map(|a| match a.off_s {
+                    Some(off) => format!("{:.3}-{:.3} s", a.on_s, off),
+                    None => format!("from {:.3} s", a.on_s),
+                })
+                .collect();
+            format!("{} {}", mu.name, if acts.is_empty() { "off".into() } else { acts.join(", ") })
+        })
+        .collect()
+}
+
+/// The readable summary of one throw.
+pub fn throw_summary(path: &Path, m: &Model, th: &Throw, method: Method, rtol: f64) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(s, "throw of {} ({})", m.name, path.display());
+    let _ = writeln!(s, "  schedule    {}", schedule_text(m).join("; "));
+    let _ = writeln!(
+        s,
+        "  release     {:.3} s{}",
+        th.release_time_s,
+        if th.release_at_end {
+            "  (at the end of the throw: the range may still have been rising)"
+        } else {
+            ""
+        }
+    );
+    let _ = writeln!(s, "  range       {:.3} m", th.range_m);
+    let _ = writeln!(
+        s,
+        "  ball        {:.3} m/s at {:.2} deg, from ({:.3}, {:.3}) m",
+        th.release_speed_m_s, th.release_angle_deg, th.release_position_m[0], th.release_position_m[1]
+    );
+    let _ = writeln!(s, "  at release  joint       angle (rad)  velocity (rad/s)");
+    for (j, seg) in m.segments.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "              {:<10} {:>+10.3}  {:>+10.2}",
+            seg.joint.name, th.joint_angles_rad[j], th.joint_velocities_rad_s[j]
+        );
+    }
+    let _ = writeln!(s, "  peak torque (up to release)");
+    for (k, mu) in m.muscles.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "              {:<4} {:>7.1} N·m at {:.3} s (limit {:.0})",
+            mu.name, th.peak_torque_nm[k], th.peak_torque_time_s[k], mu.torque_limit_nm
+        );
+    }
+    if th.acceptable {
+        let _ = writeln!(s, "  acceptable  yes: no Table M3 limit passed before release");
+    } else {
+        let _ = writeln!(s, "  acceptable  NO: {} limit(s) passed before release", th.violations.len());
+        for v in &th.violations {
+            let _ = writeln!(s, "              {v}");
+        }
+    }
+    let w = &th.work;
+    let _ = writeln!(
+        s,
+        "  integrator  {method:?}, rtol {rtol:e}: {} steps ({} rejected), {} f and {} Jacobian evaluations",
+        w.steps_accepted + w.steps_rejected,
+        w.steps_rejected,
+        w.rhs_evals,
+        w.jacobian_evals
+    );
+    s
 }

@@ -30,7 +30,7 @@ enum Command {
         spec: Option<PathBuf>,
     },
     /// Simulate one throw and print its release, range and analyses.
-    Throw(cli::NotYet),
+    Throw(cli::ThrowArgs),
     /// Run a batch of throws from an experiment file.
     Batch(cli::NotYet),
     /// Run the thesis's experiments and print them beside the thesis's figures.
@@ -52,7 +52,7 @@ fn main() -> ExitCode {
     let result = match args.command {
         Command::Check { spec } => cli::check(spec.as_deref()),
         Command::Codegen { spec } => cli::codegen(spec.as_deref()),
-        Command::Throw(_) => cli::not_yet("throw", "The throw: release, range, limits"),
+        Command::Throw(a) => cli::throw(&a),
         Command::Batch(_) => cli::not_yet("batch", "Experiments: batches"),
         Command::Reproduce(_) => cli::not_yet("reproduce", "The throw / Experiments"),
         Command::Optimize(_) => cli::not_yet("optimize", "Experiments: an optimiser"),

@@ -300,8 +300,22 @@ pub fn apply_override(spec: &mut ArmSpec, assignment: &str) -> Result<(), SpecEr
         .ok_or_else(|| err("expected PATH=VALUE".into()))?;
     let path = path.trim();
     let mut tree = serde_json::to_value(&*spec).map_err(|e| err(e.to_string()))?;
+    // JSON has no NaN or infinity: serde_json writes such a number as null, the tree's
+    // only nulls (an absent `off_s` is skipped). They cannot be read back, so unless the
+    // override replaces them they are refused here rather than as "invalid type: null".
+    let mut non_finite = Vec::new();
+    nulls(&tree, "", &mut non_finite);
+    // An absent `off_s` gets a slot, so that `schedule.0.off_s=0.3` can set it.
+    if let Some(entries) = tree.get_mut("schedule").and_then(|s| s.as_array_mut()) {
+        for entry in entries {
+            if let Some(fields) = entry.as_object_mut() {
+                fields.entry("off_s").or_insert(serde_json::Value::Null);
+            }
+        }
+    }
     let mut node = &mut tree;
     let mut walked = Vec::new();
+    let mut canonical = Vec::new();
     for key in path.split('.') {
         let here = if walked.is_empty() {
             "the spec".to_string()
@@ -311,6 +325,7 @@ pub fn apply_override(spec: &mut ArmSpec, assignment: &str) -> Result<(), SpecEr
         node = match node {
             serde_json::Value::Object(fields) => {
                 let known: Vec<String> = fields.keys().cloned().collect();
+                canonical.push(key.to_string());
                 fields.get_mut(key).ok_or_else(|| {
                     err(format!(
                         "{here} has no field `{key}` (fields: {})",
@@ -328,13 +343,20 @@ pub fn apply_override(spec: &mut ArmSpec, assignment: &str) -> Result<(), SpecEr
                     .position(|n| n == key)
                     .or_else(|| key.parse::<usize>().ok().filter(|&i| i < items.len()));
                 match at {
-                    Some(i) => &mut items[i],
+                    Some(i) => {
+                        canonical.push(i.to_string());
+                        &mut items[i]
+                    }
                     None => {
+                        let names = if names.is_empty() {
+                            String::new()
+                        } else {
+                            format!("names: {}; or ", names.join(", "))
+                        };
                         return Err(err(format!(
-                            "{here} has no element `{key}` (names: {}; or an index below {})",
-                            names.join(", "),
+                            "{here} has no element `{key}` ({names}an index below {})",
                             items.len()
-                        )))
+                        )));
                     }
                 }
             }
@@ -348,7 +370,7 @@ pub fn apply_override(spec: &mut ArmSpec, assignment: &str) -> Result<(), SpecEr
     }
     let value = value.trim();
     *node = match node {
-        serde_json::Value::Number(_) => {
+        serde_json::Value::Number(_) | serde_json::Value::Null => {
             let x: f64 = value
                 .parse()
                 .map_err(|_| err(format!("`{value}` is not a number")))?;
@@ -363,6 +385,43 @@ pub fn apply_override(spec: &mut ArmSpec, assignment: &str) -> Result<(), SpecEr
         ),
         _ => return Err(err(format!("{path} is not a number or a boolean"))),
     };
+    let target = canonical.join(".");
+    non_finite.retain(|p| *p != target);
+    if !non_finite.is_empty() {
+        let (is, them) = match non_finite.len() {
+            1 => ("is not a finite number", "it"),
+            _ => ("are not finite numbers", "them"),
+        };
+        return Err(err(format!(
+            "{} {is} in the spec, and an override cannot carry {them}: fix {them} in the file, or --set {them} first",
+            non_finite.join(", ")
+        )));
+    }
     *spec = serde_json::from_value(tree).map_err(|e| err(e.to_string()))?;
     Ok(())
+}
+
+/// The dotted paths (indices for list elements) of the nulls in `tree`.
+fn nulls(tree: &serde_json::Value, path: &str, found: &mut Vec<String>) {
+    let join = |key: &dyn fmt::Display| {
+        if path.is_empty() {
+            key.to_string()
+        } else {
+            format!("{path}.{key}")
+        }
+    };
+    match tree {
+        serde_json::Value::Null => found.push(path.to_string()),
+        serde_json::Value::Array(items) => {
+            for (i, item) in items.iter().enumerate() {
+                nulls(item, &join(&i), found);
+            }
+        }
+        serde_json::Value::Object(fields) => {
+            for (key, value) in fields {
+                nulls(value, &join(key), found);
+            }
+        }
+        _ => {}
+    }
 }

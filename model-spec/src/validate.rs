@@ -167,7 +167,7 @@ pub fn validate(spec: &ArmSpec) -> Result<Model, Vec<Violation>> {
 
     if r.non_negative("ball.mass_kg", spec.ball.mass_kg) {
         if let Some(last) = spec.segments.last() {
-            if last.mass_kg.is_finite() && spec.ball.mass_kg > last.mass_kg {
+            if last.mass_kg.is_finite() && last.mass_kg > 0.0 && spec.ball.mass_kg > last.mass_kg {
                 r.fail(
                     "ball.mass_kg",
                     spec.ball.mass_kg,
@@ -182,7 +182,10 @@ pub fn validate(spec: &ArmSpec) -> Result<Model, Vec<Violation>> {
     let d = spec.ball.distance_from_proximal_m;
     if r.finite("ball.distance_from_proximal_m", d) {
         if let Some(last) = spec.segments.last() {
-            if last.length_m.is_finite() && !(0.0..=last.length_m).contains(&d) {
+            if last.length_m.is_finite()
+                && last.length_m > 0.0
+                && !(0.0..=last.length_m).contains(&d)
+            {
                 r.fail(
                     "ball.distance_from_proximal_m",
                     d,
@@ -258,7 +261,11 @@ pub fn validate(spec: &ArmSpec) -> Result<Model, Vec<Violation>> {
             r.fail(
                 format!("{p}.joint"),
                 format!("{:?}", m.joint),
-                format!("no such joint (joints: {})", joints.join(", ")),
+                if joints.is_empty() {
+                    "no such joint (there are no segments)".to_string()
+                } else {
+                    format!("no such joint (joints: {})", joints.join(", "))
+                },
             );
         }
         for (field, x) in [

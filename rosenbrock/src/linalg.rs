@@ -7,9 +7,9 @@
 //!   nalgebra `SMatrix<f64, N, N>`, the LU nalgebra's partial-pivoting LU on the stack.
 //!   Nothing is allocated on the heap, per step or per solve.
 //! * [`Heap`]: state size known at run time; vectors are `Vec<f64>` allocated once per
-//!   solve, matrices nalgebra `DMatrix`. nalgebra's `LU::new` takes its matrix by value, so
-//!   each factorisation allocates one `n × n` matrix; at n = 100 that is ~1 % of the
-//!   factorisation's own cost (see the crate documentation for measurements).
+//!   solve, matrices nalgebra `DMatrix`. nalgebra's `LU::new` takes its matrix by value
+//!   and builds a permutation sequence, so each factorisation makes two allocations (an
+//!   `n × n` matrix and `n` pivot pairs), small beside the O(n³) factorisation.
 
 use nalgebra::{Const, DMatrix, DVectorViewMut, DimMin, SMatrix, SVectorViewMut, LU};
 

@@ -48,14 +48,15 @@ fn main() {
             stats.accepted
         );
         failures += usize::from(!ok);
-        // The heap path, for contrast, allocates its workspace once plus one matrix per LU.
+        // The heap path, for contrast, allocates its workspace once, plus per LU the
+        // matrix nalgebra's LU::new consumes and its permutation sequence.
         let before = ALLOCATIONS.load(Ordering::Relaxed);
         let mut yv = p.y0.clone();
         let stats = solver
             .integrate(&mut sys, p.t0, &mut yv, p.t_end, &[], |_, _| {})
             .unwrap();
         let heap = ALLOCATIONS.load(Ordering::Relaxed) - before;
-        let ok = heap > 0 && heap <= 30 + stats.lu_factorizations;
+        let ok = heap > 0 && heap <= 30 + 2 * stats.lu_factorizations;
         println!(
             "test {} heap path allocations ... {} ({heap} for {} LUs)",
             method.tableau().name,

@@ -159,9 +159,14 @@ impl From<IntegrationError> for ThrowError {
 /// The release sampling times 0, Δ, 2Δ, … up to the end of the throw, each subdivided
 /// `per` times.
 fn sample_times(model: &Model, per: usize) -> Vec<f64> {
-    let dt = model.sample_interval_s / per as f64;
-    let n = (model.end_time_s / dt + 1e-9).floor() as usize;
-    (0..=n).map(|k| k as f64 * dt).collect()
+    // k / rate rather than k · dt, so that 1 ms samples are the nearest doubles to
+    // 0.001·k (0.052, not 0.052000000000000005).
+    let mut rate = per as f64 / model.sample_interval_s;
+    if (rate - rate.round()).abs() < 1e-9 * rate {
+        rate = rate.round();
+    }
+    let n = (model.end_time_s * rate + 1e-9).floor() as usize;
+    (0..=n).map(|k| k as f64 / rate).collect()
 }
 
 /// Simulate one throw of `model` under `schedule` with the equations `dynamics`.
