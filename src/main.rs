@@ -9,6 +9,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod cli;
+mod experiments;
 
 #[derive(Parser)]
 #[command(
@@ -31,8 +32,10 @@ enum Command {
     },
     /// Simulate one throw and print its release, range and analyses.
     Throw(cli::ThrowArgs),
-    /// Run a batch of throws from an experiment file.
-    Batch(cli::NotYet),
+    /// Run a batch of throws from an experiment file (resumable; --shard K/N to split).
+    Batch(experiments::BatchArgs),
+    /// Combine the shard outputs of a batch into the file one run would have written.
+    Merge(experiments::MergeArgs),
     /// Run the thesis's experiments and print them beside the thesis's figures.
     Reproduce(cli::NotYet),
     /// Search activation times (and spec numbers) for the longest acceptable throw.
@@ -53,7 +56,8 @@ fn main() -> ExitCode {
         Command::Check { spec } => cli::check(spec.as_deref()),
         Command::Codegen { spec } => cli::codegen(spec.as_deref()),
         Command::Throw(a) => cli::throw(&a),
-        Command::Batch(_) => cli::not_yet("batch", "Experiments: batches"),
+        Command::Batch(a) => experiments::batch(&a),
+        Command::Merge(a) => experiments::merge(&a),
         Command::Reproduce(_) => cli::not_yet("reproduce", "The throw / Experiments"),
         Command::Optimize(_) => cli::not_yet("optimize", "Experiments: an optimiser"),
         Command::Bench(_) => cli::not_yet("bench", "Throws per second"),

@@ -2,6 +2,8 @@
 //! and (re-exported) the Rosenbrock integrators.
 
 pub mod arm;
+pub mod batch;
+pub mod experiment;
 pub mod generated;
 pub mod kinematics;
 pub mod reference;
