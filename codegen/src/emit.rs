@@ -547,7 +547,6 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
 
         #[allow(
             clippy::neg_multiply,
-            clippy::double_neg,
             clippy::needless_late_init,
             clippy::let_and_return,
             clippy::excessive_precision,

@@ -28,6 +28,10 @@
 //! | `Ros3p` | 3(2) | 3 (2) | cubic Hermite | Lang & Verwer, BIT 41:731 (2001) |
 //! | `Rosenbrock23` | 2(3) | 3 (2, FSAL) | Shampine's, order 2 | Shampine & Reichelt (1997) |
 //!
+//! ROS3P's published error estimate is blind on linear problems (its embedded formula
+//! has the method's own stability function); see [`Method::Ros3p`]. Rosenbrock23 is the
+//! low-order method to use with error control.
+//!
 //! All share one stepping core ([`Rosenbrock`]) driven by a [`Tableau`] in the
 //! W-transformed form of Hairer & Wanner (see [`tableau`]): one Jacobian, one ∂f/∂t and
 //! one LU factorisation of `I/(hγ) − J` per step, reused by all stages and by rejected
@@ -51,6 +55,8 @@
 //! `[f64; N]` and keeps everything on the stack (nalgebra `SMatrix`), allocating nothing.
 //!
 #![doc = include_str!("../PERFORMANCE.md")]
+// Index loops over several stage arrays at once read like the formulas they implement.
+#![allow(clippy::needless_range_loop)]
 
 mod error;
 pub mod linalg;

@@ -4,6 +4,10 @@
 //! and the solution at the final time. Systems with a closed-form solution also have an
 //! `exact(t)` method. Times are in the problems' own (dimensionless) units.
 
+// Published values are copied with all their printed digits, even where f64 keeps
+// fewer.
+#![allow(clippy::excessive_precision)]
+
 use crate::System;
 
 /// A system with its initial value and its solution at `t_end`.

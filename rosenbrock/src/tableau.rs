@@ -37,6 +37,10 @@
 //! was published without one, and uses cubic Hermite interpolation through `f(t₀, y₀)` and
 //! `f(t₁, y₁)`, which is of the method's order 3 but not stiffly accurate.
 
+// Published values are copied with all their printed digits, even where f64 keeps
+// fewer.
+#![allow(clippy::excessive_precision)]
+
 /// Largest number of stages of any table here (Rodas5P has 8).
 pub const MAX_STAGES: usize = 8;
 
@@ -52,8 +56,14 @@ pub enum Method {
     /// Order 4(3), 6 stages, stiffly accurate, L-stable, dense output of order 3.
     /// Hairer & Wanner, *Solving ODEs II*, IV.7, table 7.3; Hairer's `rodas.f`.
     Rodas4,
-    /// Order 3(2), 3 stages (two f evaluations), A-stable, no order reduction for
-    /// parabolic problems. Lang & Verwer, BIT 41:731 (2001). For loose tolerances.
+    /// Order 3(2), 3 stages (two f evaluations), A-stable (|R(∞)| = 0.73), no order
+    /// reduction for parabolic problems. Lang & Verwer, BIT 41:731 (2001).
+    ///
+    /// **Caution:** the published embedded formula has the same stability function as
+    /// the method, so on linear constant-coefficient problems (and on linear components
+    /// of a system) the error estimate vanishes and the step size is not controlled.
+    /// Prefer [`Method::Rosenbrock23`] for adaptive loose-tolerance work, or cap
+    /// `Options::h_max`; ROS3P is sound with fixed steps.
     Ros3p,
     /// Order 2(3), 3 stages (two new f evaluations: the last is reused), L-stable,
     /// W-method: keeps order 2 with an inexact Jacobian. Shampine & Reichelt, SIAM J. Sci.

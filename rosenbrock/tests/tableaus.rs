@@ -1,6 +1,8 @@
 //! The coefficient tables: consistency of the transformed form, the order conditions of
 //! Hairer & Wanner II, table 7.1 (up to order 4), and the linear stability function.
 
+#![allow(clippy::needless_range_loop)] // the loops transcribe the stage formulas
+
 use rosenbrock::tableau::{Classical, Tableau, MAX_STAGES};
 use rosenbrock::Method;
 

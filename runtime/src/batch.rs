@@ -249,11 +249,12 @@ impl std::error::Error for BatchError {}
 /// Read the rows an interrupted run left in `out`: check the header, drop a partial
 /// last line, and return the rows' indices and outcomes for the summary.
 fn existing_rows(
+    plan: &Plan,
     out: &Path,
     head: &str,
     range: &std::ops::Range<usize>,
-    width: usize,
 ) -> Result<(u64, Vec<Row>), BatchError> {
+    let width = plan.names.len();
     let file = File::open(out).map_err(|e| BatchError(format!("{}: {e}", out.display())))?;
     let mut reader = BufReader::new(file);
     let mut line = String::new();
@@ -281,7 +282,9 @@ fn existing_rows(
             break; // end, or a partial last line: redone
         }
         let expected = range.start + rows.len();
-        let row = parse_row(&line, width).filter(|r| r.index == expected);
+        // A row counts only if it is this batch's row at this place, inputs included.
+        let row = parse_row(&line, width)
+            .filter(|r| r.index == expected && r.values == plan.values(expected));
         match row {
             Some(r) => rows.push(r),
             None => break, // not a complete row of this batch: redo from here
@@ -351,7 +354,29 @@ pub fn parse_row(line: &str, width: usize) -> Option<Row> {
     })
 }
 
-/// Run (or resume) a plan's throws into `out` (CSV).
+/// Where the inputs of a batch's CSV are recorded: `<out>.meta.json`.
+pub fn meta_path(out: &Path) -> PathBuf {
+    let mut name = out.file_name().unwrap_or_default().to_os_string();
+    name.push(".meta.json");
+    out.with_file_name(name)
+}
+
+/// Everything that produced a batch: the experiment, the spec it started from (as RON),
+/// the shard, and the compiled structure. A resumed run must match it exactly.
+fn metadata(plan: &Plan) -> String {
+    let v = serde_json::json!({
+        "experiment": plan.experiment,
+        "spec_path": plan.spec_path.display().to_string(),
+        "spec": model_spec::to_ron(&plan.base),
+        "compiled_structure": crate::generated::arm::STRUCTURE,
+        "throws": plan.len(),
+        "columns": plan.names,
+    });
+    serde_json::to_string_pretty(&v).expect("plain data serialises") + "\n"
+}
+
+/// Run (or resume) a plan's throws into `out` (CSV), recording its inputs beside it in
+/// `<out>.meta.json`.
 pub fn run(plan: &Plan, out: &Path, opts: &RunOptions) -> Result<Summary, BatchError> {
     let solver = solver_of(plan).map_err(BatchError)?;
     let range = match opts.shard {
@@ -359,12 +384,30 @@ pub fn run(plan: &Plan, out: &Path, opts: &RunOptions) -> Result<Summary, BatchE
         None => 0..plan.len(),
     };
     let head = header(plan);
-    let width = plan.names.len();
     let mut summary = Summary::default();
     let mut file;
     let mut next = range.start;
+    let meta_path = meta_path(out);
+    let meta = metadata(plan);
     if out.exists() {
-        let (good, rows) = existing_rows(out, &head, &range, width)?;
+        match std::fs::read_to_string(&meta_path) {
+            Ok(m) if m == meta => {}
+            Ok(_) => {
+                return Err(BatchError(format!(
+                    "{} already exists and holds another batch ({} records other inputs); remove both or choose another --out",
+                    out.display(),
+                    meta_path.display()
+                )))
+            }
+            Err(_) => {
+                return Err(BatchError(format!(
+                    "{} already exists but {} does not, so what produced it is unknown; remove it or choose another --out",
+                    out.display(),
+                    meta_path.display()
+                )))
+            }
+        }
+        let (good, rows) = existing_rows(plan, out, &head, &range)?;
         file = OpenOptions::new()
             .write(true)
             .open(out)
@@ -387,6 +430,7 @@ pub fn run(plan: &Plan, out: &Path, opts: &RunOptions) -> Result<Summary, BatchE
             std::fs::create_dir_all(dir)
                 .map_err(|e| BatchError(format!("{}: {e}", dir.display())))?;
         }
+        std::fs::write(&meta_path, &meta).map_err(|e| BatchError(format!("{}: {e}", meta_path.display())))?;
         file = File::create(out).map_err(|e| BatchError(format!("{}: {e}", out.display())))?;
         file.write_all(head.as_bytes())
             .map_err(|e| BatchError(format!("{}: {e}", out.display())))?;

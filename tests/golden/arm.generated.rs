@@ -663,7 +663,6 @@ pub struct Arm {
 }
 #[allow(
     clippy::neg_multiply,
-    clippy::double_neg,
     clippy::needless_late_init,
     clippy::let_and_return,
     clippy::excessive_precision,

@@ -1,0 +1,176 @@
+//! Batches: grid expansion, determinism across thread counts, resume after a kill,
+//! shards and merge, failed throws recorded, located errors in experiment files.
+
+use std::path::{Path, PathBuf};
+
+use runtime::batch::{self, Progress, RunOptions};
+use runtime::experiment::{parse_experiment, Plan};
+
+fn plan(text: &str) -> Plan {
+    let exp = parse_experiment(text, Path::new("test.ron")).unwrap_or_else(|e| panic!("{e}"));
+    Plan::new(exp, Path::new(".")).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// 3 × 2 × 2 = 12 short throws around the thesis optimum.
+const SMALL: &str = r#"Experiment(
+    name: "small",
+    set: ["throw.end_time_s=0.42"],
+    grid: [
+        Range(var: "SE.on_s", from: 0.19, to: 0.21, step: 0.01),
+        List(var: "EE.on_s", values: [0.27, 0.28]),
+        Zip([List(var: "WE.on_s", values: [0.05, 0.06]), List(var: "WE.duration_s", values: [0.2, 0.15])]),
+    ],
+)"#;
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("throwsim-batch-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn opts(threads: usize) -> RunOptions {
+    RunOptions {
+        threads,
+        shard: None,
+        progress: Progress::Quiet,
+    }
+}
+
+#[test]
+fn grid_expands_in_order_with_zipped_axes() {
+    let p = plan(SMALL);
+    assert_eq!(p.len(), 12);
+    assert_eq!(p.names, ["SE.on_s", "EE.on_s", "WE.on_s", "WE.duration_s"]);
+    // The first axis varies slowest, the last fastest; zipped lists step together.
+    assert_eq!(p.values(0), [0.19, 0.27, 0.05, 0.2]);
+    assert_eq!(p.values(1), [0.19, 0.27, 0.06, 0.15]);
+    assert_eq!(p.values(2), [0.19, 0.28, 0.05, 0.2]);
+    assert_eq!(p.values(11), [0.21, 0.28, 0.06, 0.15]);
+    // A duration counts from the throw's own onset.
+    let m = p.model(1).unwrap();
+    let we = m.muscle_index("WE").unwrap();
+    assert_eq!(m.schedule[we][0].on_s, 0.06);
+    assert!((m.schedule[we][0].off_s.unwrap() - 0.21).abs() < 1e-15);
+}
+
+#[test]
+fn bundled_protocol_files_expand_to_the_thesis_counts() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    for (file, count) in [("experiments/chapter3/SHORT1.ron", 4913)] {
+        let path = root.join(file);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let exp = parse_experiment(&text, &path).unwrap();
+        let p = Plan::new(exp, path.parent().unwrap()).unwrap();
+        assert_eq!(p.len(), count, "{file}");
+    }
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let p = plan(SMALL);
+    let dir = tmp("threads");
+    let (one, two) = (dir.join("1.csv"), dir.join("2.csv"));
+    let s1 = batch::run(&p, &one, &opts(1)).unwrap();
+    let s2 = batch::run(&p, &two, &opts(2)).unwrap();
+    assert_eq!(std::fs::read(&one).unwrap(), std::fs::read(&two).unwrap());
+    assert_eq!((s1.acceptable, s1.best.clone()), (s2.acceptable, s2.best.clone()));
+    assert_eq!(s1.total, 12);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn a_killed_batch_resumes_to_the_same_file() {
+    let p = plan(SMALL);
+    let dir = tmp("resume");
+    let whole = dir.join("whole.csv");
+    batch::run(&p, &whole, &opts(2)).unwrap();
+    let full = std::fs::read_to_string(&whole).unwrap();
+    // A run killed after 5 rows, in the middle of writing the sixth.
+    let lines: Vec<&str> = full.split_inclusive('\n').collect();
+    let partial = format!("{}{}", lines[..6].concat(), &lines[6][..lines[6].len() / 2]);
+    let cut = dir.join("cut.csv");
+    std::fs::write(&cut, &partial).unwrap();
+    std::fs::copy(batch::meta_path(&whole), batch::meta_path(&cut)).unwrap();
+    let s = batch::run(&p, &cut, &opts(2)).unwrap();
+    assert_eq!(s.resumed, 5);
+    assert_eq!(s.total, 12);
+    assert_eq!(std::fs::read_to_string(&cut).unwrap(), full);
+    // Rerunning a finished batch recomputes nothing.
+    let s = batch::run(&p, &cut, &opts(2)).unwrap();
+    assert_eq!((s.resumed, s.total), (12, 12));
+    assert_eq!(std::fs::read_to_string(&cut).unwrap(), full);
+    // Another batch's file is not overwritten.
+    for changed in [SMALL.replace("0.19", "0.18"), SMALL.replace("0.42", "0.43")] {
+        let e = batch::run(&plan(&changed), &cut, &opts(1)).unwrap_err();
+        assert!(e.to_string().contains("holds another batch"), "{e}");
+    }
+    assert_eq!(std::fs::read_to_string(&cut).unwrap(), full);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn shards_merge_into_the_single_run() {
+    let p = plan(SMALL);
+    let dir = tmp("shards");
+    let whole = dir.join("whole.csv");
+    batch::run(&p, &whole, &opts(1)).unwrap();
+    let mut shards = Vec::new();
+    for k in 0..3 {
+        let f = dir.join(format!("s{k}.csv"));
+        let o = RunOptions {
+            shard: Some((k, 3)),
+            ..opts(1)
+        };
+        batch::run(&p, &f, &o).unwrap();
+        shards.push(f);
+    }
+    shards.reverse(); // any order
+    let merged = dir.join("merged.csv");
+    assert_eq!(batch::merge(&p, &shards, &merged).unwrap(), 12);
+    assert_eq!(std::fs::read(&merged).unwrap(), std::fs::read(&whole).unwrap());
+    // A missing shard is named.
+    let e = batch::merge(&p, &shards[..2], &merged).unwrap_err();
+    assert!(e.to_string().contains("is in no shard"), "{e}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn a_failed_throw_is_recorded_and_the_batch_completes() {
+    // Offsets before their onsets break a rule; a huge MMAX makes the arm explode
+    // (the integration gives up): both are rows, and the batch goes on.
+    let p = plan(
+        r#"Experiment(
+        name: "failing",
+        set: ["throw.end_time_s=0.3"],
+        grid: [
+            List(var: "WE.off_s", values: [0.25, 0.01]),
+            List(var: "set:muscles.SE.mmax_nm", values: [80, 1e12]),
+        ],
+    )"#,
+    );
+    let dir = tmp("fail");
+    let out = dir.join("f.csv");
+    let s = batch::run(&p, &out, &opts(2)).unwrap();
+    assert_eq!(s.total, 4);
+    let text = std::fs::read_to_string(&out).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert!(rows[0].contains(",ok,"), "{}", rows[0]);
+    assert!(rows[1].contains(",failed,"), "{}", rows[1]);
+    assert!(rows[2].contains("invalid inputs") && rows[2].contains("must be after its onset"), "{}", rows[2]);
+    assert!(s.failed >= 2, "{s:?}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn bad_experiment_files_get_located_errors() {
+    let e = parse_experiment("Experiment(\n    name: \"x\",\n    gird: [],\n)", Path::new("bad.ron")).unwrap_err();
+    assert!(e.to_string().starts_with("bad.ron:3:"), "{e}");
+    assert!(e.to_string().contains("gird"), "{e}");
+    let exp = parse_experiment(r#"Experiment(name: "x", grid: [List(var: "XX.on_s", values: [0.1])])"#, Path::new("e.ron")).unwrap();
+    let e = Plan::new(exp, Path::new(".")).unwrap_err();
+    assert_eq!(e.to_string(), "experiment \"x\": grid variable XX.on_s: no muscle named \"XX\"");
+    let exp = parse_experiment(r#"Experiment(name: "x", grid: [List(var: "SE.onset", values: [0.1])])"#, Path::new("e.ron")).unwrap();
+    let e = Plan::new(exp, Path::new(".")).unwrap_err();
+    assert_eq!(e.to_string(), "experiment \"x\": `SE.onset`: a muscle's variable is on_s, off_s or duration_s");
+}
