@@ -76,11 +76,12 @@ pub fn parse_spec(text: &str, file: &Path) -> Result<ArmSpec, SpecError> {
         .map_err(|e| located(text, file, e))
 }
 
-/// ron's error, located for an editor: the column counts characters (ron counts bytes);
-/// an unknown or duplicate field, variant or struct name points at its first character (ron points
-/// past its last), a missing comma after the value it should follow (ron points at the
-/// next field); a missing field names where its struct opens (ron points at its end),
-/// an unexpected end or a mismatched closing bracket the bracket left open.
+/// ron's error, located for an editor. The column counts characters (ron counts bytes).
+/// An unknown or duplicate field, variant or struct name points at its first character
+/// (ron: past its last); a missing comma, after the value it should follow (ron: at the
+/// next field); an unclosed block comment, at its start (ron: at the end of the text).
+/// A missing field names where its struct opens (ron points at its end); an unexpected
+/// end or a mismatched closing bracket names the bracket left open.
 fn located(text: &str, file: &Path, e: ron::error::SpannedError) -> SpecError {
     let quoted = |names: &[&str]| {
         let names: Vec<String> = names.iter().map(|n| format!("`{n}`")).collect();
@@ -99,6 +100,7 @@ fn located(text: &str, file: &Path, e: ron::error::SpannedError) -> SpecError {
     while !text.is_char_boundary(at) {
         at -= 1;
     }
+    let ron_at = at;
     let message = match &e.code {
         ron::Error::NoSuchStructField {
             expected,
@@ -146,6 +148,16 @@ fn located(text: &str, file: &Path, e: ron::error::SpannedError) -> SpecError {
                 });
             format!("Missing field `{field}`{}{opened}", within(o, "in"))
         }
+        ron::Error::UnclosedBlockComment => {
+            if let (_, Some(start)) = still_open(text) {
+                at = start;
+            }
+            e.code.to_string()
+        }
+        ron::Error::SuggestRawIdentifier(found) => {
+            // ron's advice, a raw identifier `r#1`, fits no field or variant of a spec.
+            format!("Expected an identifier, found `{found}`")
+        }
         ron::Error::Eof => match opening_bracket(text) {
             Some(open) => {
                 let (l, c) = line_column(text, open);
@@ -157,25 +169,24 @@ fn located(text: &str, file: &Path, e: ron::error::SpannedError) -> SpecError {
             }
             None => e.code.to_string(),
         },
-        code => {
-            let closer = text[at..].chars().next().filter(|c| ")]}".contains(*c));
-            let opener = opening_bracket(&text[..at]);
-            match (closer, opener) {
-                (Some(close), Some(open))
-                    if !matches!(
-                        (&text[open..=open], close),
-                        ("(", ')') | ("[", ']') | ("{", '}')
-                    ) =>
-                {
-                    let (l, c) = line_column(text, open);
-                    format!(
-                        "{code} (`{close}` does not close the `{}` opened at {l}:{c})",
-                        &text[open..=open]
-                    )
-                }
-                _ => code.to_string(),
-            }
+        code => code.to_string(),
+    };
+    // A closing bracket that does not match the innermost open one: name that one.
+    let closer = text[ron_at..].chars().next().filter(|c| ")]}".contains(*c));
+    let message = match (closer, opening_bracket(&text[..ron_at])) {
+        (Some(close), Some(open))
+            if !matches!(
+                (&text[open..=open], close),
+                ("(", ')') | ("[", ']') | ("{", '}')
+            ) =>
+        {
+            let (l, c) = line_column(text, open);
+            format!(
+                "{message} (`{close}` does not close the `{}` opened at {l}:{c})",
+                &text[open..=open]
+            )
         }
+        _ => message,
     };
     let (line, column) = line_column(text, at);
     SpecError::Parse {
@@ -204,9 +215,15 @@ fn line_column(text: &str, at: usize) -> (usize, usize) {
     )
 }
 
-/// Byte offset of the innermost bracket still open at the end of `text`, skipping
-/// strings, character literals and comments.
+/// Byte offset of the innermost bracket still open at the end of `text`.
 fn opening_bracket(text: &str) -> Option<usize> {
+    still_open(text).0.pop()
+}
+
+/// What is open at the end of `text`: the byte offsets of the unclosed brackets
+/// (innermost last) and of an unclosed block comment. Strings, character literals and
+/// comments are skipped, as ron does.
+fn still_open(text: &str) -> (Vec<usize>, Option<usize>) {
     let b = text.as_bytes();
     let mut open = Vec::new();
     let mut i = 0;
@@ -228,26 +245,29 @@ fn opening_bracket(text: &str) -> Option<usize> {
                 }
             }
             b'/' if b.get(i + 1) == Some(&b'*') => {
+                let start = i;
                 let mut depth = 0;
-                while i < b.len() {
+                while depth > 0 || i == start {
+                    if i >= b.len() {
+                        return (open, Some(start));
+                    }
                     if b[i..].starts_with(b"/*") {
                         depth += 1;
-                        i += 1;
+                        i += 2;
                     } else if b[i..].starts_with(b"*/") {
                         depth -= 1;
+                        i += 2;
+                    } else {
                         i += 1;
-                        if depth == 0 {
-                            break;
-                        }
                     }
-                    i += 1;
                 }
+                continue;
             }
             _ => {}
         }
         i += 1;
     }
-    open.pop()
+    (open, None)
 }
 
 /// Parse and validate spec text.
@@ -290,6 +310,8 @@ pub fn to_ron(spec: &ArmSpec) -> String {
 /// A list element is named by its `name` field or by its index (`segments.1.mass_kg`);
 /// only numbers and booleans can be set, and the result is not validated here (call
 /// [`check`] after the last override, so all broken rules are reported together).
+/// An activation's `off_s` can be set whether or not the file gives one. A spec holding
+/// a non-finite number (`NaN`, `inf`) takes only the override that replaces it.
 pub fn apply_override(spec: &mut ArmSpec, assignment: &str) -> Result<(), SpecError> {
     let err = |message: String| SpecError::Override {
         assignment: assignment.to_string(),
@@ -299,6 +321,9 @@ pub fn apply_override(spec: &mut ArmSpec, assignment: &str) -> Result<(), SpecEr
         .split_once('=')
         .ok_or_else(|| err("expected PATH=VALUE".into()))?;
     let path = path.trim();
+    if path.is_empty() {
+        return Err(err("expected PATH=VALUE".into()));
+    }
     let mut tree = serde_json::to_value(&*spec).map_err(|e| err(e.to_string()))?;
     // JSON has no NaN or infinity: serde_json writes such a number as null, the tree's
     // only nulls (an absent `off_s` is skipped). They cannot be read back, so unless the
@@ -324,7 +349,8 @@ pub fn apply_override(spec: &mut ArmSpec, assignment: &str) -> Result<(), SpecEr
         };
         node = match node {
             serde_json::Value::Object(fields) => {
-                let known: Vec<String> = fields.keys().cloned().collect();
+                let mut known: Vec<String> = fields.keys().cloned().collect();
+                known.sort();
                 canonical.push(key.to_string());
                 fields.get_mut(key).ok_or_else(|| {
                     err(format!(

@@ -46,6 +46,33 @@ pub struct Experiment {
     pub grid: Vec<Axis>,
     #[serde(default)]
     pub solver: SolverSpec,
+    /// What the thesis reports for this experiment, to print beside the results.
+    #[serde(default)]
+    pub thesis: Option<ThesisReport>,
+}
+
+/// The thesis's own figures for an experiment (data, with where they come from).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThesisReport {
+    /// Table or section, e.g. "Chapter 3, Stage I, Part 1".
+    pub source: String,
+    /// The best throw: its range (m) if given, and its inputs as (variable, value).
+    #[serde(default)]
+    pub best_range_m: Option<f64>,
+    #[serde(default)]
+    pub best_inputs: Vec<(String, f64)>,
+    /// Ranges reported throw by throw, in grid order where given (m).
+    #[serde(default)]
+    pub ranges_m: Vec<f64>,
+    #[serde(default)]
+    pub unacceptable: Option<usize>,
+    /// Smallest and largest acceptable range (m).
+    #[serde(default)]
+    pub acceptable_range_m: Option<(f64, f64)>,
+    /// Anything else worth printing.
+    #[serde(default)]
+    pub note: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

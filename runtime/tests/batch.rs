@@ -57,7 +57,30 @@ fn grid_expands_in_order_with_zipped_axes() {
 #[test]
 fn bundled_protocol_files_expand_to_the_thesis_counts() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    for (file, count) in [("experiments/chapter3/SHORT1.ron", 4913)] {
+    let mut files: Vec<(String, usize)> = Vec::new();
+    for b in ["SHORT", "MEDIUM", "LONG"] {
+        for k in 1..=3 {
+            files.push((format!("experiments/chapter3/{b}{k}.ron"), 4913)); // 17³
+        }
+    }
+    for (f, n) in [
+        ("chapter3/R1-1.ron", 324),                 // 4 × 9 × 9
+        ("chapter3/FINE1.ron", 36),                 // Table M1-2: 6 × 6
+        ("chapter3/agonists_216.ron", 216 * 9),     // 216 agonist combinations × 9 WE patterns
+        ("chapter3/final_2187.ron", 2187),          // 3⁷
+        ("chapter3/stage2_antagonists.ron", 3888),  // 3³ agonists × (3 × 4)² antagonists
+        ("chapter4/M2-1.ron", 12),
+        ("chapter4/M2-2.ron", 54),
+    ] {
+        files.push((format!("experiments/{f}"), n));
+    }
+    for p in ["MMAX", "VMAX", "MXOO", "SEXM"] {
+        for m in ["SE", "EE", "WF"] {
+            files.push((format!("experiments/chapter5/{p}-{m}.ron"), 11 * 729)); // 11 levels × 9³
+        }
+    }
+    for (file, count) in files {
+        let file = file.as_str();
         let path = root.join(file);
         let text = std::fs::read_to_string(&path).unwrap();
         let exp = parse_experiment(&text, &path).unwrap();
