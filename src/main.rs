@@ -10,6 +10,8 @@ use clap::{Parser, Subcommand};
 
 mod cli;
 mod experiments;
+mod protocols;
+mod reproduce;
 
 #[derive(Parser)]
 #[command(
@@ -37,7 +39,7 @@ enum Command {
     /// Combine the shard outputs of a batch into the file one run would have written.
     Merge(experiments::MergeArgs),
     /// Run the thesis's experiments and print them beside the thesis's figures.
-    Reproduce(cli::NotYet),
+    Reproduce(protocols::ReproduceArgs),
     /// Search activation times (and spec numbers) for the longest acceptable throw.
     Optimize(cli::NotYet),
     /// Print the generated equations of motion compiled into this binary.
@@ -58,7 +60,7 @@ fn main() -> ExitCode {
         Command::Throw(a) => cli::throw(&a),
         Command::Batch(a) => experiments::batch(&a),
         Command::Merge(a) => experiments::merge(&a),
-        Command::Reproduce(_) => cli::not_yet("reproduce", "The throw / Experiments"),
+        Command::Reproduce(a) => protocols::reproduce(&a),
         Command::Optimize(_) => cli::not_yet("optimize", "Experiments: an optimiser"),
         Command::Bench(_) => cli::not_yet("bench", "Throws per second"),
     };

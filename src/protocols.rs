@@ -1,0 +1,348 @@
+//! `throwsim reproduce chapter3|chapter4|chapter5`: the thesis's batch protocols from the
+//! bundled experiment files, each printed beside what the thesis reports.
+//!
+//! Every batch goes through the resumable batch engine into `<out>/<chapter>/<name>.csv`,
+//! so an interrupted reproduction continues where it stopped.
+
+use std::fmt::Write as _;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use runtime::batch::{self, Outcome, Progress, Row, RunOptions, Summary};
+use runtime::experiment::{Axis, Plan};
+
+use crate::cli::Failure;
+use crate::experiments::load_plan;
+
+/// Where the bundled experiment files are (the checkout's `experiments/`).
+fn experiments_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments")
+}
+
+pub struct Runner {
+    pub out: PathBuf,
+    pub threads: usize,
+}
+
+impl Runner {
+    fn progress() -> Progress {
+        if std::io::stderr().is_terminal() {
+            Progress::Bar
+        } else {
+            Progress::Lines
+        }
+    }
+
+    /// Run (or resume) a plan into `<out>/<chapter>/<name>.csv`; return its summary and rows.
+    fn run(&self, chapter: &str, plan: &Plan) -> Result<(Summary, Vec<Row>), Failure> {
+        let csv = self.out.join(chapter).join(format!("{}.csv", plan.experiment.name));
+        let opts = RunOptions {
+            threads: self.threads,
+            shard: None,
+            progress: Self::progress(),
+        };
+        let summary = batch::run(plan, &csv, &opts).map_err(|e| Failure::Input(e.to_string()))?;
+        let text = std::fs::read_to_string(&csv).map_err(|e| Failure::Internal(format!("{}: {e}", csv.display())))?;
+        let rows = text
+            .lines()
+            .skip(1)
+            .map(|l| batch::parse_row(&format!("{l}\n"), plan.names.len()))
+            .collect::<Option<Vec<Row>>>()
+            .ok_or_else(|| Failure::Internal(format!("{}: unreadable rows", csv.display())))?;
+        Ok((summary, rows))
+    }
+
+    fn file(&self, chapter: &str, name: &str) -> Result<(Plan, Summary, Vec<Row>), Failure> {
+        let plan = load_plan(&experiments_dir().join(chapter).join(format!("{name}.ron")))?;
+        let (s, rows) = self.run(chapter, &plan)?;
+        Ok((plan, s, rows))
+    }
+}
+
+fn range_of(o: &Outcome) -> Option<f64> {
+    match o {
+        Outcome::Done {
+            acceptable: true,
+            range_m,
+            ..
+        } => Some(*range_m),
+        _ => None,
+    }
+}
+
+/// `SE.on_s=0.2 …` for the named columns of a row.
+fn inputs(plan: &Plan, values: &[f64], only: &[&str]) -> String {
+    plan.names
+        .iter()
+        .zip(values)
+        .filter(|(n, _)| only.is_empty() || only.contains(&n.as_str()))
+        .map(|(n, v)| format!("{}={v:.3}", n.trim_end_matches("_s").replace(".on", "").replace(".off", " off")))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+fn thesis_inputs(plan: &Plan) -> String {
+    plan.experiment
+        .thesis
+        .as_ref()
+        .map(|t| {
+            t.best_inputs
+                .iter()
+                .map(|(n, v)| format!("{}={v:.3}", n.trim_end_matches("_s").replace(".on", "").replace(".off", " off")))
+                .collect::<Vec<_>>()
+                .join(" ")
+        })
+        .unwrap_or_default()
+}
+
+fn thesis_range(plan: &Plan) -> String {
+    plan.experiment
+        .thesis
+        .as_ref()
+        .and_then(|t| t.best_range_m)
+        .map(|r| format!("{r:.3} m"))
+        .unwrap_or_else(|| "-".into())
+}
+
+fn best_line(plan: &Plan, s: &Summary, only: &[&str]) -> String {
+    match &s.best {
+        Some((_, values, range, release)) => format!(
+            "{range:7.3} m  release {release:.3} s  {}",
+            inputs(plan, values, only)
+        ),
+        None => "no acceptable throw".into(),
+    }
+}
+
+pub fn chapter3(r: &Runner) -> Result<String, Failure> {
+    let mut out = String::new();
+    let _ = writeln!(out, "Chapter 3, Stage I, Part 1: the nine batches of Table M1-1 (agonist onsets 0.020-0.340 s by 20 ms, 4,913 throws each)");
+    let _ = writeln!(out, "  batch    acceptable  best acceptable throw (ours)                        thesis's best");
+    let mut bests = Vec::new();
+    for b in ["SHORT", "MEDIUM", "LONG"] {
+        for k in 1..=3 {
+            let name = format!("{b}{k}");
+            let (plan, s, _) = r.file("chapter3", &name)?;
+            let _ = writeln!(
+                out,
+                "  {name:<8} {:>4}/{:<5}  {:<50}  {}",
+                s.acceptable,
+                s.total,
+                best_line(&plan, &s, &[]),
+                thesis_inputs(&plan)
+            );
+            bests.push((name, plan, s));
+        }
+    }
+    let _ = writeln!(out, "\nStage I, Part 2: each batch's best refined at 10 ms (+-20 ms around it, 125 throws each)");
+    let _ = writeln!(out, "  batch    best acceptable throw (ours)");
+    let mut overall: Option<(String, f64, Vec<f64>)> = None;
+    for (name, plan, s) in &bests {
+        let Some((_, centre, _, _)) = &s.best else {
+            let _ = writeln!(out, "  {name:<8} (no acceptable throw to refine)");
+            continue;
+        };
+        let mut exp = plan.experiment.clone();
+        exp.name = format!("{name}-refined");
+        exp.grid = plan
+            .names
+            .iter()
+            .zip(centre)
+            .map(|(var, c)| Axis::Range {
+                var: var.clone(),
+                from: (c - 0.020).max(0.010),
+                to: c + 0.020,
+                step: 0.010,
+            })
+            .collect();
+        exp.thesis = None;
+        let refined = Plan::new(exp, &experiments_dir().join("chapter3")).map_err(|e| Failure::Input(e.to_string()))?;
+        let (rs, _) = r.run("chapter3", &refined)?;
+        let _ = writeln!(out, "  {name:<8} {}", best_line(&refined, &rs, &[]));
+        if let Some((_, v, range, _)) = &rs.best {
+            if overall.as_ref().is_none_or(|o| *range > o.1) {
+                overall = Some((name.clone(), *range, v.clone()));
+            }
+        }
+    }
+    if let Some((name, range, v)) = &overall {
+        let _ = writeln!(
+            out,
+            "  longest: {name}, {range:.3} m at SE {:.3} EE {:.3} WF {:.3} s   (thesis: LONG3, 14.14 m at 0.200 0.300 0.320 s)",
+            v[0], v[1], v[2]
+        );
+    }
+    let _ = writeln!(out, "\nStage II");
+    let _ = writeln!(out, "  batch                 throws  acceptable  best acceptable throw (ours)   |  thesis");
+    for name in ["stage2_antagonists", "FINE1", "agonists_216", "final_2187"] {
+        let (plan, s, _) = r.file("chapter3", name)?;
+        let _ = writeln!(
+            out,
+            "  {:<20} {:>6}  {:>10}  {}\n  {:<20} {:>6}  {:>10}  thesis: {} {}",
+            plan.experiment.name,
+            s.total,
+            s.acceptable,
+            best_line(&plan, &s, &[]),
+            "",
+            "",
+            "",
+            thesis_range(&plan),
+            thesis_inputs(&plan)
+        );
+    }
+    let (plan, s, rows) = r.file("chapter3", "R1-1")?;
+    let acc: Vec<f64> = rows.iter().filter_map(|row| range_of(&row.outcome)).collect();
+    let (lo, hi) = acc.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    let _ = writeln!(out, "\nTable R1-1: {} sub-optimal throws", s.total);
+    let _ = writeln!(
+        out,
+        "  ours:   {} unacceptable, {} acceptable, acceptable ranges {lo:.2} to {hi:.2} m, {} failed",
+        s.unacceptable, s.acceptable, s.failed
+    );
+    if let Some(t) = &plan.experiment.thesis {
+        let _ = writeln!(
+            out,
+            "  thesis: {} unacceptable, {} acceptable, acceptable ranges {:.2} to {:.2} m",
+            t.unacceptable.unwrap_or(0),
+            s.total - t.unacceptable.unwrap_or(0),
+            t.acceptable_range_m.map_or(f64::NAN, |r| r.0),
+            t.acceptable_range_m.map_or(f64::NAN, |r| r.1)
+        );
+    }
+    Ok(out)
+}
+
+pub fn chapter4(r: &Runner) -> Result<String, Failure> {
+    let mut out = String::new();
+    let (plan, _, rows) = r.file("chapter4", "M2-1")?;
+    let thesis = plan.experiment.thesis.clone().unwrap_or_default();
+    let _ = writeln!(out, "Chapter 4, Table R2-1: the optimal throw with the shoulder flexor on again late and the extensor off");
+    let _ = writeln!(out, "  SF on   SE off   range (ours)   thesis    difference");
+    for (k, row) in rows.iter().enumerate() {
+        let ours = match &row.outcome {
+            Outcome::Done { range_m, acceptable, .. } => format!("{range_m:8.3} m{}", if *acceptable { " " } else { "*" }),
+            Outcome::Failed(e) => format!("failed: {e}"),
+        };
+        let t = thesis.ranges_m.get(k).copied();
+        let diff = match (&row.outcome, t) {
+            (Outcome::Done { range_m, .. }, Some(t)) => format!("{:+.3} m", range_m - t),
+            _ => String::new(),
+        };
+        let _ = writeln!(
+            out,
+            "  {:.3}   {:.3}   {ours}   {}   {diff}",
+            row.values[0],
+            row.values[1],
+            t.map_or("-".into(), |t| format!("{t:.3} m"))
+        );
+    }
+    let _ = writeln!(out, "  (* = unacceptable: a Table M3 limit passed before release)");
+    let (plan, s, _) = r.file("chapter4", "M2-2")?;
+    let _ = writeln!(out, "\nChapter 4, Table M2-2: the sub-optimal throw with late proximal antagonism ({} throws)", s.total);
+    let _ = writeln!(out, "  ours:   {}", best_line(&plan, &s, &[]));
+    let _ = writeln!(out, "  thesis: {} {}", thesis_range(&plan), thesis_inputs(&plan));
+    Ok(out)
+}
+
+pub fn chapter5(r: &Runner) -> Result<String, Failure> {
+    let mut out = String::new();
+    let _ = writeln!(out, "Chapter 5: sensitivity of the range to the agonists' MMAX, VMAX, MXOO and SEXM (each level a 729-throw re-optimisation of the agonist onsets)");
+    for p in ["MMAX", "VMAX", "MXOO", "SEXM"] {
+        for m in ["SE", "EE", "WF"] {
+            let (plan, _, rows) = r.file("chapter5", &format!("{p}-{m}"))?;
+            let thesis = plan.experiment.thesis.clone().unwrap_or_default();
+            let thesis_cells: Vec<&str> = thesis.note.split("; ").collect();
+            let _ = writeln!(out, "\n  {p} of {m}: change   best range   onsets SE EE WF (ours)   | thesis onsets ({})", thesis.source.split(' ').take(2).collect::<Vec<_>>().join(" "));
+            let mut levels: Vec<f64> = rows.iter().map(|r| r.values[0]).collect();
+            levels.dedup();
+            for (li, level) in levels.iter().enumerate() {
+                let best = rows
+                    .iter()
+                    .filter(|r| r.values[0] == *level)
+                    .filter_map(|r| range_of(&r.outcome).map(|x| (x, &r.values)))
+                    .fold(None::<(f64, &Vec<f64>)>, |b, (x, v)| if b.is_none_or(|b| x > b.0) { Some((x, v)) } else { b });
+                let cell = thesis_cells.get(li).and_then(|c| c.split_once(": ")).map_or("", |c| c.1);
+                let _ = match best {
+                    Some((x, v)) => writeln!(
+                        out,
+                        "        {:+5.0} %   {x:8.3} m    {:.3} {:.3} {:.3}        | {cell}",
+                        (level - 1.0) * 100.0,
+                        v[1],
+                        v[2],
+                        v[3]
+                    ),
+                    None => writeln!(out, "        {:+5.0} %   no acceptable throw            | {cell}", (level - 1.0) * 100.0),
+                };
+            }
+        }
+    }
+    let _ = writeln!(out, "\n  (The thesis reports the ranges only as Figures R3-1..4, which are missing from the text; its onsets are Tables R3-1..4.)");
+    Ok(out)
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum What {
+    /// The single throws: optimal, poor, sub-optimal, Table R2-1 (Chapters 3-4).
+    Throws,
+    /// Chapter 3: the staged grid search and Table R1-1.
+    Chapter3,
+    /// Chapter 4: proximal antagonism (Tables M2-1, M2-2).
+    Chapter4,
+    /// Chapter 5: the sensitivity analysis.
+    Chapter5,
+    /// All of the above.
+    All,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct ReproduceArgs {
+    /// What to reproduce.
+    #[arg(value_enum)]
+    pub what: What,
+    /// Folder for the batches' CSV files (reruns continue from what is there).
+    #[arg(long, default_value = "out/reproduce")]
+    pub out: PathBuf,
+    /// Threads (default: all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+}
+
+pub fn reproduce(a: &ReproduceArgs) -> Result<(), Failure> {
+    let started = std::time::Instant::now();
+    let r = Runner {
+        out: a.out.clone(),
+        threads: a.threads,
+    };
+    let parts: &[What] = match a.what {
+        What::All => &[What::Throws, What::Chapter3, What::Chapter4, What::Chapter5],
+        ref w => std::slice::from_ref(w),
+    };
+    for (i, w) in parts.iter().enumerate() {
+        let text = match w {
+            What::Throws => crate::reproduce::throws(&r)?,
+            What::Chapter3 => chapter3(&r)?,
+            What::Chapter4 => chapter4(&r)?,
+            What::Chapter5 => chapter5(&r)?,
+            What::All => unreachable!("expanded above"),
+        };
+        if i > 0 {
+            println!();
+        }
+        print!("{text}");
+    }
+    println!(
+        "\nwall time {:.1} s on {} threads; batch CSVs under {}",
+        started.elapsed().as_secs_f64(),
+        rayon_threads(a.threads),
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn rayon_threads(n: usize) -> usize {
+    if n == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        n
+    }
+}
