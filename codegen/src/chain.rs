@@ -132,12 +132,17 @@ pub fn chain_equations(
         let g = a.diff(potential, theta[i]);
         gravity_terms.push(a.collect_sums(g));
     }
+    // Only sines and cosines of single joint angles remain (one sin_cos call each).
+    let tidy = |a: &mut Arena, e: Id| {
+        let e = a.expand_trig(e);
+        a.collect_sums(e)
+    };
     ChainEquations {
-        mass,
-        velocity,
-        gravity: gravity_terms,
-        kinetic,
-        potential,
+        mass: mass.into_iter().map(|e| tidy(a, e)).collect(),
+        velocity: velocity.into_iter().map(|e| tidy(a, e)).collect(),
+        gravity: gravity_terms.into_iter().map(|e| tidy(a, e)).collect(),
+        kinetic: tidy(a, kinetic),
+        potential: tidy(a, potential),
     }
 }
 

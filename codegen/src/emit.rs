@@ -239,9 +239,46 @@ impl Body<'_> {
         }
         let mut out = TokenStream::new();
         let mut unnamed = 0usize;
+        // sin x and cos x both needed: one `sin_cos` call binds the pair.
+        let partner = |n: Node| match n {
+            Node::Sin(x) => Some((x, true)),
+            Node::Cos(x) => Some((x, false)),
+            _ => None,
+        };
+        let mut pairs: HashMap<Id, (Id, Id)> = HashMap::new();
+        for &id in &order {
+            if let Some((x, is_sin)) = partner(a.node(id)) {
+                let other = order.iter().copied().find(|&o| {
+                    partner(a.node(o)) == Some((x, !is_sin)) && self.hoisted_here(o).is_none()
+                });
+                if let (Some(o), None) = (other, self.hoisted_here(id)) {
+                    let (s, c) = if is_sin { (id, o) } else { (o, id) };
+                    pairs.insert(s, (s, c));
+                    pairs.insert(c, (s, c));
+                }
+            }
+        }
         for &id in &order {
             let n = a.node(id);
             if is_leaf(n) || self.hoisted_here(id).is_some() {
+                continue;
+            }
+            if let Some(&(sn, cs)) = pairs.get(&id) {
+                if self.bound.contains_key(&id) {
+                    continue;
+                }
+                let arg = match a.node(sn) {
+                    Node::Sin(x) => self.operand(x, Prec::Atom),
+                    _ => unreachable!("paired with a sine"),
+                };
+                unnamed += 1;
+                let (vs, vc) = (
+                    id_tok(&format!("s{unnamed}")),
+                    id_tok(&format!("c{unnamed}")),
+                );
+                out.extend(quote!(let (#vs, #vc) = #arg.sin_cos();));
+                self.bound.insert(sn, vs);
+                self.bound.insert(cs, vc);
                 continue;
             }
             let shared = uses.get(&id).copied().unwrap_or(0) >= 2;

@@ -417,6 +417,65 @@ impl Arena {
         out
     }
 
+    /// Rewrite sines and cosines of sums (and negations) into products of sines and
+    /// cosines of their terms, bottom-up: sin(a + b) = sin a cos b + cos a sin b,
+    /// cos(a + b) = cos a cos b − sin a sin b. The Lagrangian of a chain is full of
+    /// sin and cos of sums of joint angles; after this pass only the N joint angles
+    /// themselves are passed to sin and cos, and the emitter computes each pair with one
+    /// `sin_cos` call.
+    pub fn expand_trig(&mut self, e: Id) -> Id {
+        let mut memo = HashMap::new();
+        self.expand_memo(e, &mut memo)
+    }
+
+    fn expand_memo(&mut self, e: Id, memo: &mut HashMap<Id, Id>) -> Id {
+        if let Some(&d) = memo.get(&e) {
+            return d;
+        }
+        let out = match self.node(e) {
+            Node::Const(_) | Node::Sym(_) | Node::Active(_) => e,
+            Node::Sin(x) => {
+                let x = self.expand_memo(x, memo);
+                self.sin_of(x).0
+            }
+            Node::Cos(x) => {
+                let x = self.expand_memo(x, memo);
+                self.sin_of(x).1
+            }
+            n => {
+                let kids = self.children(e);
+                let new: Vec<Id> = kids.iter().map(|&k| self.expand_memo(k, memo)).collect();
+                if new == kids {
+                    e
+                } else {
+                    self.rebuild(n, &new)
+                }
+            }
+        };
+        memo.insert(e, out);
+        out
+    }
+
+    /// (sin x, cos x) with sums and negations in x expanded.
+    fn sin_of(&mut self, x: Id) -> (Id, Id) {
+        match self.node(x) {
+            Node::Add(a, b) => {
+                let (sa, ca) = self.sin_of(a);
+                let (sb, cb) = self.sin_of(b);
+                let s1 = self.mul(sa, cb);
+                let s2 = self.mul(ca, sb);
+                let c1 = self.mul(ca, cb);
+                let c2 = self.mul(sa, sb);
+                (self.add(s1, s2), self.sub(c1, c2))
+            }
+            Node::Neg(a) => {
+                let (sa, ca) = self.sin_of(a);
+                (self.neg(sa), ca)
+            }
+            _ => (self.sin(x), self.cos(x)),
+        }
+    }
+
     /// Terms of a sum with their signs, through nested sums and negations.
     fn flatten_sum(&self, e: Id, sign: f64, out: &mut Vec<(Id, f64)>) {
         match self.node(e) {

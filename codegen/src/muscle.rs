@@ -110,6 +110,10 @@ pub fn muscle(
     let decay = a.exp(decay);
     let act_amp = a.mul(amp, decay);
     let act = a.add(base, act_amp);
+    // A passive muscle's transcendental functions are never needed: guarding them by the
+    // regime lets the emitted code skip them (the values are the same either way).
+    let active = a.active(m);
+    let act = a.select(active, act, zero);
     a.name(act, format!("{name}_activation"));
 
     let s_theta = a.mul(s, j.angle);
@@ -135,6 +139,7 @@ pub fn muscle(
     };
     let arg = a.mul(k2sec, stretch);
     let e = a.exp(arg);
+    let e = a.select(active, e, one);
     let e1 = a.sub(e, one);
     let sec_active = a.mul(factor, e1);
     a.name(sec_active, format!("{name}_sec_torque_active"));
@@ -150,6 +155,7 @@ pub fn muscle(
     let g2 = a.powi(g, 2);
     let ng2 = a.neg(g2);
     let gauss = a.exp(ng2);
+    let gauss = a.select(active, gauss, zero);
     let lin = a.mul(p.mxsl, dx);
     let shape = a.add(gauss, lin);
     let mcc = a.mul(shape, act);
@@ -208,7 +214,6 @@ pub fn muscle(
     let cc_active = a.select(is_short, shortening, lengthening);
 
     // Regime: a passive muscle's CC follows the joint and its SEC is slack.
-    let active = a.active(m);
     let s_omega = a.mul(s, j.velocity);
     let cc_velocity = a.select(active, cc_active, s_omega);
     a.name(cc_velocity, format!("{name}_cc_velocity"));

@@ -164,6 +164,239 @@ impl Backend for Heap {
     }
 }
 
+/// Storage and a structured solve for second-order systems with internal states:
+/// y = (q, v, z) with `Q` positions q, `Q` velocities v and `N − 2Q` internal states z,
+/// where q' = v exactly and each z_k' depends on z only through z_k (∂z'/∂z diagonal).
+/// The arm is such a system (joint angles, joint velocities, one CC angle per muscle).
+///
+/// W = shift·I − J is then solved through its Schur complement on the velocity block:
+/// a `Q × Q` LU instead of an `N × N` one. With h' = 1/shift and D = shift − diag(J_zz),
+///
+/// ```text
+/// S = shift·I − J_vv − J_vq·h' − J_vz D⁻¹ (J_zq·h' + J_zv)
+/// ```
+///
+/// For the 12-state arm (Q = 3) this is about 100 flops per factorisation against ~600
+/// for the dense LU, and the solves shrink likewise. Every factorisation first checks
+/// the structure (the q rows of J are exactly (0, I, 0), J_zz is diagonal) and falls
+/// back to a dense partial-pivoting LU when it does not hold, so a system that breaks
+/// the assumption is solved correctly, only slower. Pivoting is partial within the
+/// `Q × Q` complement; D is not pivoted, so a D entry of zero (or non-finite) is
+/// reported as [`Singular`] and the step is retried with a smaller h. The position
+/// rows are eliminated with `shift` as pivot against unit entries, which is backward
+/// stable for shift ≥ 1 (steps with hγ below one time unit); longer steps use the dense
+/// LU.
+pub struct MechanicalBlocks<const N: usize, const Q: usize>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    jac: SMatrix<f64, N, N>,
+    shift: f64,
+    /// D⁻¹ per internal state.
+    d_inv: [f64; N],
+    /// G = J_zq·h' + J_zv, row-major (N − 2Q) × Q, stored N × Q.
+    g: [[f64; Q]; N],
+    /// LU of S (row-major, unit lower below the diagonal) and its row permutation.
+    s_lu: [[f64; Q]; Q],
+    perm: [usize; Q],
+    /// Used instead when the structure does not hold.
+    dense: Option<LU<f64, Const<N>, Const<N>>>,
+}
+
+impl<const N: usize, const Q: usize> MechanicalBlocks<N, Q>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    fn j(&self, i: usize, j: usize) -> f64 {
+        self.jac[(i, j)]
+    }
+
+    fn structured(&self) -> bool {
+        for i in 0..Q {
+            for j in 0..N {
+                let want = if j == Q + i { 1.0 } else { 0.0 };
+                if self.j(i, j) != want {
+                    return false;
+                }
+            }
+        }
+        for i in 2 * Q..N {
+            for j in 2 * Q..N {
+                if i != j && self.j(i, j) != 0.0 {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+}
+
+impl<const N: usize, const Q: usize> Backend for MechanicalBlocks<N, Q>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    type Vector = [f64; N];
+
+    fn new(n: usize) -> Self {
+        assert_eq!(
+            n, N,
+            "MechanicalBlocks<{N}, {Q}> used for a system of dimension {n}"
+        );
+        assert!(2 * Q <= N, "MechanicalBlocks<{N}, {Q}>: 2Q exceeds N");
+        MechanicalBlocks {
+            jac: SMatrix::zeros(),
+            shift: 0.0,
+            d_inv: [0.0; N],
+            g: [[0.0; Q]; N],
+            s_lu: [[0.0; Q]; Q],
+            perm: [0; Q],
+            dense: None,
+        }
+    }
+
+    fn zeros(&self) -> [f64; N] {
+        [0.0; N]
+    }
+
+    fn jacobian_mut(&mut self) -> &mut [f64] {
+        self.jac.as_mut_slice()
+    }
+
+    fn jacobian(&self) -> &[f64] {
+        self.jac.as_slice()
+    }
+
+    fn factor(&mut self, shift: f64) -> Result<(), Singular> {
+        self.shift = shift;
+        // Eliminating the position rows divides by `shift` against the unit entries of
+        // q' = v: below shift = 1 (hγ above one time unit) that pivot could be small, so
+        // the elimination would not be backward stable; such long steps use the dense
+        // LU, which pivots.
+        if shift < 1.0 || !self.structured() {
+            let mut w = -self.jac;
+            for i in 0..N {
+                w[(i, i)] += shift;
+            }
+            let lu = LU::new(w);
+            let ok = pivots_ok((0..N).map(|i| lu.lu_internal()[(i, i)]));
+            self.dense = if ok { Some(lu) } else { None };
+            return if ok { Ok(()) } else { Err(Singular) };
+        }
+        self.dense = None;
+        let hp = 1.0 / shift;
+        for k in 2 * Q..N {
+            let d = shift - self.j(k, k);
+            if !(d.is_finite() && d != 0.0) {
+                return Err(Singular);
+            }
+            self.d_inv[k] = 1.0 / d;
+            for c in 0..Q {
+                self.g[k][c] = self.j(k, c) * hp + self.j(k, Q + c);
+            }
+        }
+        let mut s = [[0.0; Q]; Q];
+        for r in 0..Q {
+            for c in 0..Q {
+                let mut x = -self.j(Q + r, Q + c) - self.j(Q + r, c) * hp;
+                for k in 2 * Q..N {
+                    x -= self.j(Q + r, k) * self.d_inv[k] * self.g[k][c];
+                }
+                if r == c {
+                    x += shift;
+                }
+                s[r][c] = x;
+            }
+        }
+        // Partial-pivoting LU of the Q × Q complement.
+        let mut perm = [0usize; Q];
+        for (i, p) in perm.iter_mut().enumerate() {
+            *p = i;
+        }
+        for col in 0..Q {
+            let piv = (col..Q)
+                .max_by(|&a, &b| s[a][col].abs().total_cmp(&s[b][col].abs()))
+                .unwrap_or(col);
+            s.swap(col, piv);
+            perm.swap(col, piv);
+            let p = s[col][col];
+            if !(p.is_finite() && p != 0.0) {
+                return Err(Singular);
+            }
+            for r in col + 1..Q {
+                let f = s[r][col] / p;
+                s[r][col] = f;
+                for c in col + 1..Q {
+                    s[r][c] -= f * s[col][c];
+                }
+            }
+        }
+        self.s_lu = s;
+        self.perm = perm;
+        Ok(())
+    }
+
+    fn solve(&self, rhs: &mut [f64]) {
+        if let Some(lu) = &self.dense {
+            let mut b = SVectorViewMut::<f64, N>::from_slice(rhs);
+            lu.solve_mut(&mut b);
+            return;
+        }
+        let hp = 1.0 / self.shift;
+        // r1' = r1/shift; q = D⁻¹ (r3 + J_zq r1')
+        let mut r1 = [0.0; Q];
+        for i in 0..Q {
+            r1[i] = rhs[i] * hp;
+        }
+        let mut q = [0.0; N];
+        for k in 2 * Q..N {
+            let mut x = rhs[k];
+            for c in 0..Q {
+                x += self.j(k, c) * r1[c];
+            }
+            q[k] = x * self.d_inv[k];
+        }
+        // S b = r2 + J_vq r1' + J_vz q
+        let mut b = [0.0; Q];
+        for r in 0..Q {
+            let mut x = rhs[Q + r];
+            for c in 0..Q {
+                x += self.j(Q + r, c) * r1[c];
+            }
+            for k in 2 * Q..N {
+                x += self.j(Q + r, k) * q[k];
+            }
+            b[r] = x;
+        }
+        let mut x = [0.0; Q];
+        for i in 0..Q {
+            x[i] = b[self.perm[i]];
+        }
+        for i in 0..Q {
+            for c in 0..i {
+                x[i] -= self.s_lu[i][c] * x[c];
+            }
+        }
+        for i in (0..Q).rev() {
+            for c in i + 1..Q {
+                x[i] -= self.s_lu[i][c] * x[c];
+            }
+            x[i] /= self.s_lu[i][i];
+        }
+        // a = r1' + b/shift; z = q + D⁻¹ G b
+        for i in 0..Q {
+            rhs[i] = r1[i] + x[i] * hp;
+            rhs[Q + i] = x[i];
+        }
+        for k in 2 * Q..N {
+            let mut gb = 0.0;
+            for c in 0..Q {
+                gb += self.g[k][c] * x[c];
+            }
+            rhs[k] = q[k] + self.d_inv[k] * gb;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -192,6 +425,84 @@ mod tests {
         for i in 0..n {
             assert!((rhs[i] - x[i]).abs() < 1e-11, "{i}: {} vs {}", rhs[i], x[i]);
         }
+    }
+
+    /// A Jacobian with the mechanical structure: (0, I, 0) position rows, diagonal
+    /// internal block, everything else dense.
+    fn mechanical_jacobian(jac: &mut [f64], n: usize, q: usize, seed: usize) {
+        for j in 0..n {
+            for i in 0..n {
+                jac[i + j * n] = if i < q {
+                    if j == q + i {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                } else if i >= 2 * q && j >= 2 * q && i != j {
+                    0.0
+                } else {
+                    (((i * 7 + j * 3 + seed) % 11) as f64 - 5.0) * if i == j { 40.0 } else { 1.0 }
+                };
+            }
+        }
+    }
+
+    fn check_mechanical<const N: usize, const Q: usize>(structured: bool)
+    where
+        Const<N>: DimMin<Const<N>, Output = Const<N>>,
+    {
+        for seed in 0..5 {
+            for shift in [1e-3, 0.75, 30.0, 1e5] {
+                let mut b = MechanicalBlocks::<N, Q>::new(N);
+                mechanical_jacobian(b.jacobian_mut(), N, Q, seed);
+                if !structured {
+                    b.jacobian_mut()[0] = 0.5; // breaks q' = v: the dense fallback solves
+                }
+                b.factor(shift).unwrap();
+                assert_eq!(b.dense.is_none(), structured && shift >= 1.0);
+                let x: Vec<f64> = (0..N).map(|i| (i as f64 + 1.0).sin()).collect();
+                let jac = b.jacobian();
+                let mut rhs: Vec<f64> = (0..N)
+                    .map(|i| shift * x[i] - (0..N).map(|j| jac[i + j * N] * x[j]).sum::<f64>())
+                    .collect();
+                let r0 = rhs.clone();
+                b.solve(&mut rhs);
+                // Backward error: the residual of the computed solution against the
+                // size of W and of the solution (forward error also carries cond(W),
+                // which is large for shift → 0).
+                let w = |i: usize, j: usize| if i == j { shift } else { 0.0 } - jac[i + j * N];
+                let w_norm = (0..N)
+                    .map(|i| (0..N).map(|j| w(i, j).abs()).sum::<f64>())
+                    .fold(0.0, f64::max);
+                let x_norm = rhs.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                for i in 0..N {
+                    let res = (0..N).map(|j| w(i, j) * rhs[j]).sum::<f64>() - r0[i];
+                    assert!(
+                        res.abs() <= 1e-13 * w_norm * x_norm,
+                        "shift {shift} seed {seed} row {i}: residual {res:e}"
+                    );
+                }
+                // And where W is well conditioned, the solution itself.
+                if shift >= 0.75 {
+                    for i in 0..N {
+                        assert!(
+                            (rhs[i] - x[i]).abs() < 1e-10,
+                            "shift {shift} seed {seed} row {i}: {} vs {}",
+                            rhs[i],
+                            x[i]
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn mechanical_blocks_solve_like_the_dense_lu() {
+        check_mechanical::<12, 3>(true);
+        check_mechanical::<16, 4>(true);
+        check_mechanical::<4, 2>(true);
+        check_mechanical::<12, 3>(false);
     }
 
     #[test]

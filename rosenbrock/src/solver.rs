@@ -181,6 +181,27 @@ impl Rosenbrock {
         self.run::<Stack<N>, S, O>(N, system, t0, y, t_end, sample_times, observer)
     }
 
+    /// As [`Rosenbrock::integrate`], with the linear algebra of `B` (e.g.
+    /// [`crate::linalg::MechanicalBlocks`] for a second-order system whose structure it
+    /// can exploit). `y.len()` must be the backend's size.
+    pub fn integrate_with<B, S, O>(
+        &self,
+        system: &mut S,
+        t0: f64,
+        y: &mut [f64],
+        t_end: f64,
+        sample_times: &[f64],
+        observer: O,
+    ) -> Result<Stats, IntegrationError>
+    where
+        B: Backend,
+        S: System + ?Sized,
+        O: FnMut(f64, &[f64]),
+    {
+        let n = y.len();
+        self.run::<B, S, O>(n, system, t0, y, t_end, sample_times, observer)
+    }
+
     #[allow(clippy::too_many_arguments)]
     fn run<B, S, O>(
         &self,

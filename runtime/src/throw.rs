@@ -5,12 +5,13 @@
 //! Table M3 angle limit or a muscle's torque passes its Table M3 limit.
 
 use model_spec::Model;
+use rosenbrock::linalg::MechanicalBlocks;
 use rosenbrock::{IntegrationError, Rosenbrock};
 use serde::Serialize;
 
 use crate::arm::{initial_state, ArmDynamics, ArmSystem, MuscleOutput};
 use crate::kinematics::{projectile_range, Chain};
-use crate::schedule::{model_pieces, Schedule};
+use crate::schedule::{model_pieces, MusclePhase, Piece, Schedule};
 
 /// How much of the motion to keep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -83,6 +84,9 @@ pub struct Trajectory {
     pub dim: usize,
     pub times_s: Vec<f64>,
     pub states: Vec<f64>,
+    /// The schedule's pieces the motion was integrated through: the analyses evaluate
+    /// the muscles at a sample with the phases in force there.
+    pub pieces: Vec<Piece>,
 }
 
 impl Trajectory {
@@ -94,6 +98,16 @@ impl Trajectory {
     }
     pub fn state(&self, k: usize) -> &[f64] {
         &self.states[k * self.dim..(k + 1) * self.dim]
+    }
+    /// The muscle phases in force at `t_s` (a piece boundary belongs to the later piece,
+    /// as in [`ArmSystem::piece_at`]); `None` if the trajectory carries no pieces.
+    pub fn phases_at(&self, t_s: f64) -> Option<&[MusclePhase]> {
+        self.pieces
+            .iter()
+            .rev()
+            .find(|p| p.start_s <= t_s)
+            .or(self.pieces.first())
+            .map(|p| p.muscles.as_slice())
     }
 }
 
@@ -157,8 +171,9 @@ impl From<IntegrationError> for ThrowError {
 }
 
 /// The release sampling times 0, Δ, 2Δ, … up to the end of the throw, each subdivided
-/// `per` times.
-fn sample_times(model: &Model, per: usize) -> Vec<f64> {
+/// `per` times: the times [`simulate`] samples at (public so that other integrators can
+/// sample a throw at exactly the same times and hand the result to [`evaluate`]).
+pub fn sample_times(model: &Model, per: usize) -> Vec<f64> {
     // k / rate rather than k · dt, so that 1 ms samples are the nearest doubles to
     // 0.001·k (0.052, not 0.052000000000000005).
     let mut rate = per as f64 / model.sample_interval_s;
@@ -186,13 +201,14 @@ pub fn simulate<D: ArmDynamics>(
     let mut system = ArmSystem::new(dynamics, model_pieces(model, schedule));
     let mut y = initial_state(model);
     let mut states = Vec::with_capacity(times.len() * dim);
-    let stats = solver.integrate(
+    let observe = |_: f64, y: &[f64]| states.extend_from_slice(y);
+    let stats = integrate_arm(
+        solver,
         &mut system,
-        0.0,
         &mut y,
         model.end_time_s,
         &times,
-        |_, y| states.extend_from_slice(y),
+        observe,
     )?;
     if states.len() != times.len() * dim {
         return Err(ThrowError {
@@ -208,6 +224,11 @@ pub fn simulate<D: ArmDynamics>(
         dim,
         times_s: times,
         states,
+        // Only a kept trajectory needs them; a batch's summaries skip the copy.
+        pieces: match detail {
+            Detail::Summary => Vec::new(),
+            Detail::Trajectory { .. } => system.pieces().to_vec(),
+        },
     };
     let mut throw = evaluate(model, &system, &traj, per);
     throw.work = stats.into();
@@ -217,9 +238,34 @@ pub fn simulate<D: ArmDynamics>(
     Ok(throw)
 }
 
+/// Integrate an arm from t = 0, choosing the linear algebra by structure: the compiled
+/// arm's size gets the block solve of [`MechanicalBlocks`] (its W is solved through a
+/// joints-sized Schur complement; see its docs), any other size the dense LU.
+pub fn integrate_arm<D: ArmDynamics>(
+    solver: &Rosenbrock,
+    system: &mut ArmSystem<D>,
+    y: &mut [f64],
+    end_s: f64,
+    times: &[f64],
+    observe: impl FnMut(f64, &[f64]),
+) -> Result<rosenbrock::Stats, IntegrationError> {
+    use crate::generated::arm::{DIM, N_JOINTS};
+    if y.len() == DIM && system.dynamics.n_joints() == N_JOINTS {
+        solver.integrate_with::<MechanicalBlocks<DIM, N_JOINTS>, _, _>(
+            system, 0.0, y, end_s, times, observe,
+        )
+    } else {
+        solver.integrate(system, 0.0, y, end_s, times, observe)
+    }
+}
+
 /// Release, range and limits of a sampled motion. Release candidates are every
-/// `per`-th sample (the spec's interval).
-fn evaluate<D: ArmDynamics>(
+/// `per`-th sample (the spec's interval). `traj` must hold the states at
+/// [`sample_times`]`(model, per)`; `system` supplies the pieces (the muscle phases at each
+/// sample) and the equations for the muscle torques. [`simulate`] ends with this; it is
+/// public so that a motion integrated by another solver is judged by the same code. The
+/// returned `work` is zero and `trajectory` is `None`.
+pub fn evaluate<D: ArmDynamics>(
     model: &Model,
     system: &ArmSystem<D>,
     traj: &Trajectory,

@@ -689,296 +689,371 @@ impl Arm {
         dy: &mut [f64; DIM],
     ) {
         let (p, d) = (&self.p, &self.d);
-        let t1 = y[0] + y[1];
-        let t2 = y[3] + y[4];
-        let t3 = y[5] + t2;
-        let t4 = y[3] * t2;
-        let t5 = y[1].cos();
-        let t6 = y[1] + y[2];
-        let t7 = y[2].sin();
-        let t8 = t6.sin();
-        let t9 = y[1].sin();
-        let t10 = d.c8 * y[2].cos();
-        let t11 = 2.0 * t10;
-        let t12 = d.c6 * t6.cos();
-        let t13 = t5 * d.c5;
-        let t14 = d.c2 * t5;
-        let mass_00 = 2.0 * t14 + (2.0 * t13 + (2.0 * t12 + (t11 + d.c13)));
-        let mass_11 = t11 + d.c14;
-        let mass_01 = t14 + (t13 + (t12 + mass_11));
-        let mass_12 = t10 + d.mass_22;
-        let mass_02 = t12 + mass_12;
-        let t15 = d.c2 * t9;
-        let t16 = d.c5 * t9;
-        let t17 = d.c6 * t8;
-        let t18 = -t17;
-        let t19 = -2.0 * t17;
-        let t20 = y[3] * y[4];
-        let t21 = d.c8 * t7;
-        let t22 = -2.0 * t21;
-        let t23 = y[3] * y[5];
-        let t24 = t22 + t18;
-        let t25 = y[4] * y[5];
-        let t26 = t18 - t21;
-        let t27 = y[5] * y[5];
-        let t28 = -t15 - t16 + t18;
-        let t29 = d.c12 * (p.hand_cm_from_proximal_m * (y[2] + t1).sin());
-        let t30 = t1.sin();
-        let t31 = y[0].sin();
-        let t32 = p.upper_arm_length_m * t31;
-        let t33 = -(d.c11 * (p.forearm_cm_from_proximal_m * t30));
-        let t34 = -t29 - d.c12 * (p.forearm_length_m * t30);
-        let t35 = t21 * t25;
-        let t36 = d.c6 * (y[3] * t3) * t8;
-        let t37 = -t;
-        let se_activation = ph[0].base
-            + ph[0].amp * ((ph[0].t0_s + t37) / ph[0].tau_s).exp();
+        let t1 = y[3] + y[4];
+        let t2 = y[5] + t1;
+        let t3 = y[3] * t1;
+        let (s4, c4) = y[1].sin_cos();
+        let (s5, c5) = y[2].sin_cos();
+        let (s6, c6) = y[0].sin_cos();
+        let t7 = d.c8 * c5;
+        let t8 = 2.0 * t7;
+        let t9 = c4 * d.c5;
+        let t10 = d.c2 * c4;
+        let mass_11 = t8 + d.c14;
+        let mass_12 = t7 + d.mass_22;
+        let t11 = d.c2 * s4;
+        let t12 = d.c5 * s4;
+        let t13 = y[3] * y[4];
+        let t14 = d.c8 * s5;
+        let t15 = -2.0 * t14;
+        let t16 = y[3] * y[5];
+        let t17 = y[4] * y[5];
+        let t18 = y[5] * y[5];
+        let t19 = p.upper_arm_length_m * s6;
+        let t20 = t14 * t17;
+        let t21 = c5 * s4 + c4 * s5;
+        let t22 = d.c6 * (c4 * c5 - s5 * s4);
+        let mass_00 = 2.0 * t22 + (2.0 * t10 + (2.0 * t9 + (t8 + d.c13)));
+        let mass_01 = t22 + (t10 + (t9 + mass_11));
+        let mass_02 = mass_12 + t22;
+        let t23 = d.c6 * t21;
+        let t24 = -2.0 * t23;
+        let t25 = -t23;
+        let t26 = -t11 - t12 + t25;
+        let t27 = -t14 + t25;
+        let t28 = t15 + t25;
+        let t29 = d.c6 * (y[3] * t2) * t21;
+        let t30 = c4 * s6 + c6 * s4;
+        let t31 = -(d.c11 * (p.forearm_cm_from_proximal_m * t30));
+        let t32 = d.c12
+            * (p.hand_cm_from_proximal_m * (s5 * (c4 * c6 - s4 * s6) + c5 * t30));
+        let t33 = -t32;
+        let t34 = -(d.c12 * (p.forearm_length_m * t30));
+        let t35 = -t;
+        let se_activation = if ph[0].active {
+            ph[0].base + ph[0].amp * ((ph[0].t0_s + t35) / ph[0].tau_s).exp()
+        } else {
+            0.0
+        };
         let se_sec_stretch = y[6] - y[0];
         let se_sec_torque_active = se_activation * d.se_k1sec
-            * (-1.0 + (se_sec_stretch * d.se_k2sec).exp());
-        let t38 = p.shoulder_flexion_sign * (y[6] + d.c18) + d.c19;
-        let t39 = p.se_mmax_nm
+            * (-1.0
+                + (if ph[0].active {
+                    (se_sec_stretch * d.se_k2sec).exp()
+                } else {
+                    1.0
+                }));
+        let t36 = p.shoulder_flexion_sign * (y[6] + d.c18) + d.c19;
+        let t37 = p.se_mmax_nm
             * (se_activation
-                * ((-(t38 / p.se_mxsh_rad).powi(2)).exp() + p.se_mxsl_per_rad * t38));
-        let se_isometric_torque = if t39 < d.c20 { d.c20 } else { t39 };
+                * ((if ph[0].active {
+                    (-(t36 / p.se_mxsh_rad).powi(2)).exp()
+                } else {
+                    0.0
+                }) + p.se_mxsl_per_rad * t36));
+        let se_isometric_torque = if t37 < d.c20 { d.c20 } else { t37 };
         let se_bh = p.se_mvsh
             * (p.se_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
-        let t40 = if se_sec_torque_active < 0.0 { 0.0 } else { se_sec_torque_active };
-        let t41 = p.mvshl * se_bh;
-        let t42 = se_sec_torque_active - se_isometric_torque;
+        let t38 = if se_sec_torque_active < 0.0 { 0.0 } else { se_sec_torque_active };
+        let t39 = p.mvshl * se_bh;
+        let t40 = se_sec_torque_active - se_isometric_torque;
         let se_lengthening_pole = d.c22 * (se_isometric_torque * d.c21);
-        let t43 = p.lengthening_pole_fraction * se_lengthening_pole;
+        let t41 = p.lengthening_pole_fraction * se_lengthening_pole;
         let se_cc_velocity = if ph[0].active {
             if se_sec_torque_active < se_isometric_torque {
-                se_bh * (se_isometric_torque - t40)
-                    / (t40 + p.se_mvsh * se_isometric_torque)
+                se_bh * (se_isometric_torque - t38)
+                    / (t38 + p.se_mvsh * se_isometric_torque)
             } else {
-                if t42 < t43 {
-                    -(t41 * (t42 / (se_lengthening_pole - t42)))
+                if t40 < t41 {
+                    -(t39 * (t40 / (se_lengthening_pole - t40)))
                 } else {
-                    -(t41 * (d.c23 + (t42 - t43) / (se_lengthening_pole * d.c24)))
+                    -(t39 * (d.c23 + (t40 - t41) / (se_lengthening_pole * d.c24)))
                 }
             }
         } else {
             y[3]
         };
         let se_sec_torque = if ph[0].active { se_sec_torque_active } else { 0.0 };
-        let t44 = y[0] + d.c18;
-        let se_pec_torque = d.se_k1pec * (-1.0 + (-(t44 * d.se_k2pec)).exp())
-            - p.se_pesl_nm_per_rad * t44;
+        let t42 = y[0] + d.c18;
+        let se_pec_torque = d.se_k1pec * (-1.0 + (-(t42 * d.se_k2pec)).exp())
+            - p.se_pesl_nm_per_rad * t42;
         let se_torque = se_sec_torque + se_pec_torque;
-        let sf_activation = ph[1].base
-            + ph[1].amp * ((ph[1].t0_s + t37) / ph[1].tau_s).exp();
+        let sf_activation = if ph[1].active {
+            ph[1].base + ph[1].amp * ((ph[1].t0_s + t35) / ph[1].tau_s).exp()
+        } else {
+            0.0
+        };
         let sf_sec_stretch = y[0] + y[7];
         let sf_sec_torque_active = sf_activation * d.sf_k1sec
-            * (-1.0 + (sf_sec_stretch * d.sf_k2sec).exp());
-        let t45 = p.shoulder_flexion_sign * (d.c18 - y[7]) + d.c29;
-        let t46 = p.sf_mmax_nm
+            * (-1.0
+                + (if ph[1].active {
+                    (sf_sec_stretch * d.sf_k2sec).exp()
+                } else {
+                    1.0
+                }));
+        let t43 = p.shoulder_flexion_sign * (d.c18 - y[7]) + d.c29;
+        let t44 = p.sf_mmax_nm
             * (sf_activation
-                * ((-(t45 / p.sf_mxsh_rad).powi(2)).exp() + p.sf_mxsl_per_rad * t45));
-        let sf_isometric_torque = if t46 < d.c30 { d.c30 } else { t46 };
+                * ((if ph[1].active {
+                    (-(t43 / p.sf_mxsh_rad).powi(2)).exp()
+                } else {
+                    0.0
+                }) + p.sf_mxsl_per_rad * t43));
+        let sf_isometric_torque = if t44 < d.c30 { d.c30 } else { t44 };
         let sf_bh = p.sf_mvsh
             * (p.sf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
-        let t47 = if sf_sec_torque_active < 0.0 { 0.0 } else { sf_sec_torque_active };
-        let t48 = p.mvshl * sf_bh;
-        let t49 = sf_sec_torque_active - sf_isometric_torque;
+        let t45 = if sf_sec_torque_active < 0.0 { 0.0 } else { sf_sec_torque_active };
+        let t46 = p.mvshl * sf_bh;
+        let t47 = sf_sec_torque_active - sf_isometric_torque;
         let sf_lengthening_pole = d.c22 * (sf_isometric_torque * d.c31);
-        let t50 = p.lengthening_pole_fraction * sf_lengthening_pole;
+        let t48 = p.lengthening_pole_fraction * sf_lengthening_pole;
         let sf_cc_velocity = if ph[1].active {
             if sf_sec_torque_active < sf_isometric_torque {
-                sf_bh * (sf_isometric_torque - t47)
-                    / (t47 + p.sf_mvsh * sf_isometric_torque)
+                sf_bh * (sf_isometric_torque - t45)
+                    / (t45 + p.sf_mvsh * sf_isometric_torque)
             } else {
-                if t49 < t50 {
-                    -(t48 * (t49 / (sf_lengthening_pole - t49)))
+                if t47 < t48 {
+                    -(t46 * (t47 / (sf_lengthening_pole - t47)))
                 } else {
-                    -(t48 * (d.c23 + (t49 - t50) / (d.c24 * sf_lengthening_pole)))
+                    -(t46 * (d.c23 + (t47 - t48) / (d.c24 * sf_lengthening_pole)))
                 }
             }
         } else {
             -y[3]
         };
         let sf_sec_torque = if ph[1].active { sf_sec_torque_active } else { 0.0 };
-        let sf_pec_torque = d.sf_k1pec * (-1.0 + (t44 * d.sf_k2pec).exp())
-            + p.sf_pesl_nm_per_rad * t44;
+        let sf_pec_torque = d.sf_k1pec * (-1.0 + (t42 * d.sf_k2pec).exp())
+            + p.sf_pesl_nm_per_rad * t42;
         let sf_torque = sf_sec_torque + sf_pec_torque;
-        let ee_activation = ph[2].base
-            + ph[2].amp * ((ph[2].t0_s + t37) / ph[2].tau_s).exp();
+        let ee_activation = if ph[2].active {
+            ph[2].base + ph[2].amp * ((ph[2].t0_s + t35) / ph[2].tau_s).exp()
+        } else {
+            0.0
+        };
         let ee_sec_stretch = y[8] - y[1];
         let ee_sec_torque_active = ee_activation * d.ee_k1sec
-            * (-1.0 + (ee_sec_stretch * d.ee_k2sec).exp());
-        let t51 = p.elbow_flexion_sign * (y[8] + d.c36) + d.c37;
-        let t52 = p.ee_mmax_nm
+            * (-1.0
+                + (if ph[2].active {
+                    (ee_sec_stretch * d.ee_k2sec).exp()
+                } else {
+                    1.0
+                }));
+        let t49 = p.elbow_flexion_sign * (y[8] + d.c36) + d.c37;
+        let t50 = p.ee_mmax_nm
             * (ee_activation
-                * ((-(t51 / p.ee_mxsh_rad).powi(2)).exp() + p.ee_mxsl_per_rad * t51));
-        let ee_isometric_torque = if t52 < d.c38 { d.c38 } else { t52 };
+                * ((if ph[2].active {
+                    (-(t49 / p.ee_mxsh_rad).powi(2)).exp()
+                } else {
+                    0.0
+                }) + p.ee_mxsl_per_rad * t49));
+        let ee_isometric_torque = if t50 < d.c38 { d.c38 } else { t50 };
         let ee_bh = p.ee_mvsh
             * (p.ee_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
-        let t53 = if ee_sec_torque_active < 0.0 { 0.0 } else { ee_sec_torque_active };
-        let t54 = p.mvshl * ee_bh;
-        let t55 = ee_sec_torque_active - ee_isometric_torque;
+        let t51 = if ee_sec_torque_active < 0.0 { 0.0 } else { ee_sec_torque_active };
+        let t52 = p.mvshl * ee_bh;
+        let t53 = ee_sec_torque_active - ee_isometric_torque;
         let ee_lengthening_pole = d.c22 * (ee_isometric_torque * d.c39);
-        let t56 = p.lengthening_pole_fraction * ee_lengthening_pole;
+        let t54 = p.lengthening_pole_fraction * ee_lengthening_pole;
         let ee_cc_velocity = if ph[2].active {
             if ee_sec_torque_active < ee_isometric_torque {
-                ee_bh * (ee_isometric_torque - t53)
-                    / (t53 + p.ee_mvsh * ee_isometric_torque)
+                ee_bh * (ee_isometric_torque - t51)
+                    / (t51 + p.ee_mvsh * ee_isometric_torque)
             } else {
-                if t55 < t56 {
-                    -(t54 * (t55 / (ee_lengthening_pole - t55)))
+                if t53 < t54 {
+                    -(t52 * (t53 / (ee_lengthening_pole - t53)))
                 } else {
-                    -(t54 * (d.c23 + (t55 - t56) / (d.c24 * ee_lengthening_pole)))
+                    -(t52 * (d.c23 + (t53 - t54) / (d.c24 * ee_lengthening_pole)))
                 }
             }
         } else {
             y[4]
         };
         let ee_sec_torque = if ph[2].active { ee_sec_torque_active } else { 0.0 };
-        let t57 = y[1] + d.c36;
-        let ee_pec_torque = d.ee_k1pec * (-1.0 + (-(t57 * d.ee_k2pec)).exp())
-            - p.ee_pesl_nm_per_rad * t57;
+        let t55 = y[1] + d.c36;
+        let ee_pec_torque = d.ee_k1pec * (-1.0 + (-(t55 * d.ee_k2pec)).exp())
+            - p.ee_pesl_nm_per_rad * t55;
         let ee_torque = ee_sec_torque + ee_pec_torque;
-        let ef_activation = ph[3].base
-            + ph[3].amp * ((ph[3].t0_s + t37) / ph[3].tau_s).exp();
+        let ef_activation = if ph[3].active {
+            ph[3].base + ph[3].amp * ((ph[3].t0_s + t35) / ph[3].tau_s).exp()
+        } else {
+            0.0
+        };
         let ef_sec_stretch = y[1] + y[9];
         let ef_sec_torque_active = ef_activation * d.ef_k1sec
-            * (-1.0 + (ef_sec_stretch * d.ef_k2sec).exp());
-        let t58 = p.elbow_flexion_sign * (d.c36 - y[9]) + d.c44;
-        let t59 = p.ef_mmax_nm
+            * (-1.0
+                + (if ph[3].active {
+                    (ef_sec_stretch * d.ef_k2sec).exp()
+                } else {
+                    1.0
+                }));
+        let t56 = p.elbow_flexion_sign * (d.c36 - y[9]) + d.c44;
+        let t57 = p.ef_mmax_nm
             * (ef_activation
-                * ((-(t58 / p.ef_mxsh_rad).powi(2)).exp() + p.ef_mxsl_per_rad * t58));
-        let ef_isometric_torque = if t59 < d.c45 { d.c45 } else { t59 };
+                * ((if ph[3].active {
+                    (-(t56 / p.ef_mxsh_rad).powi(2)).exp()
+                } else {
+                    0.0
+                }) + p.ef_mxsl_per_rad * t56));
+        let ef_isometric_torque = if t57 < d.c45 { d.c45 } else { t57 };
         let ef_bh = p.ef_mvsh
             * (p.ef_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
-        let t60 = if ef_sec_torque_active < 0.0 { 0.0 } else { ef_sec_torque_active };
-        let t61 = p.mvshl * ef_bh;
-        let t62 = ef_sec_torque_active - ef_isometric_torque;
+        let t58 = if ef_sec_torque_active < 0.0 { 0.0 } else { ef_sec_torque_active };
+        let t59 = p.mvshl * ef_bh;
+        let t60 = ef_sec_torque_active - ef_isometric_torque;
         let ef_lengthening_pole = d.c22 * (ef_isometric_torque * d.c46);
-        let t63 = p.lengthening_pole_fraction * ef_lengthening_pole;
+        let t61 = p.lengthening_pole_fraction * ef_lengthening_pole;
         let ef_cc_velocity = if ph[3].active {
             if ef_sec_torque_active < ef_isometric_torque {
-                ef_bh * (ef_isometric_torque - t60)
-                    / (t60 + p.ef_mvsh * ef_isometric_torque)
+                ef_bh * (ef_isometric_torque - t58)
+                    / (t58 + p.ef_mvsh * ef_isometric_torque)
             } else {
-                if t62 < t63 {
-                    -(t61 * (t62 / (ef_lengthening_pole - t62)))
+                if t60 < t61 {
+                    -(t59 * (t60 / (ef_lengthening_pole - t60)))
                 } else {
-                    -(t61 * (d.c23 + (t62 - t63) / (d.c24 * ef_lengthening_pole)))
+                    -(t59 * (d.c23 + (t60 - t61) / (d.c24 * ef_lengthening_pole)))
                 }
             }
         } else {
             -y[4]
         };
         let ef_sec_torque = if ph[3].active { ef_sec_torque_active } else { 0.0 };
-        let ef_pec_torque = d.ef_k1pec * (-1.0 + (t57 * d.ef_k2pec).exp())
-            + p.ef_pesl_nm_per_rad * t57;
+        let ef_pec_torque = d.ef_k1pec * (-1.0 + (t55 * d.ef_k2pec).exp())
+            + p.ef_pesl_nm_per_rad * t55;
         let ef_torque = ef_sec_torque + ef_pec_torque;
-        let wf_activation = ph[4].base
-            + ph[4].amp * ((ph[4].t0_s + t37) / ph[4].tau_s).exp();
+        let wf_activation = if ph[4].active {
+            ph[4].base + ph[4].amp * ((ph[4].t0_s + t35) / ph[4].tau_s).exp()
+        } else {
+            0.0
+        };
         let wf_sec_stretch = y[10] - y[2];
         let wf_sec_torque_active = wf_activation * d.wf_k1sec
-            * (-1.0 + (wf_sec_stretch * d.wf_k2sec).exp());
-        let t64 = p.wrist_flexion_sign * (y[10] + d.c51) + d.c52;
-        let t65 = p.wf_mmax_nm
+            * (-1.0
+                + (if ph[4].active {
+                    (wf_sec_stretch * d.wf_k2sec).exp()
+                } else {
+                    1.0
+                }));
+        let t62 = p.wrist_flexion_sign * (y[10] + d.c51) + d.c52;
+        let t63 = p.wf_mmax_nm
             * (wf_activation
-                * ((-(t64 / p.wf_mxsh_rad).powi(2)).exp() + p.wf_mxsl_per_rad * t64));
-        let wf_isometric_torque = if t65 < d.c53 { d.c53 } else { t65 };
+                * ((if ph[4].active {
+                    (-(t62 / p.wf_mxsh_rad).powi(2)).exp()
+                } else {
+                    0.0
+                }) + p.wf_mxsl_per_rad * t62));
+        let wf_isometric_torque = if t63 < d.c53 { d.c53 } else { t63 };
         let wf_bh = p.wf_mvsh
             * (p.wf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
-        let t66 = if wf_sec_torque_active < 0.0 { 0.0 } else { wf_sec_torque_active };
-        let t67 = p.mvshl * wf_bh;
-        let t68 = wf_sec_torque_active - wf_isometric_torque;
+        let t64 = if wf_sec_torque_active < 0.0 { 0.0 } else { wf_sec_torque_active };
+        let t65 = p.mvshl * wf_bh;
+        let t66 = wf_sec_torque_active - wf_isometric_torque;
         let wf_lengthening_pole = d.c22 * (wf_isometric_torque * d.c54);
-        let t69 = p.lengthening_pole_fraction * wf_lengthening_pole;
+        let t67 = p.lengthening_pole_fraction * wf_lengthening_pole;
         let wf_cc_velocity = if ph[4].active {
             if wf_sec_torque_active < wf_isometric_torque {
-                wf_bh * (wf_isometric_torque - t66)
-                    / (t66 + p.wf_mvsh * wf_isometric_torque)
+                wf_bh * (wf_isometric_torque - t64)
+                    / (t64 + p.wf_mvsh * wf_isometric_torque)
             } else {
-                if t68 < t69 {
-                    -(t67 * (t68 / (wf_lengthening_pole - t68)))
+                if t66 < t67 {
+                    -(t65 * (t66 / (wf_lengthening_pole - t66)))
                 } else {
-                    -(t67 * (d.c23 + (t68 - t69) / (d.c24 * wf_lengthening_pole)))
+                    -(t65 * (d.c23 + (t66 - t67) / (d.c24 * wf_lengthening_pole)))
                 }
             }
         } else {
             y[5]
         };
         let wf_sec_torque = if ph[4].active { wf_sec_torque_active } else { 0.0 };
-        let t70 = y[2] + d.c51;
-        let wf_pec_torque = d.wf_k1pec * (-1.0 + (-(t70 * d.wf_k2pec)).exp())
-            - p.wf_pesl_nm_per_rad * t70;
+        let t68 = y[2] + d.c51;
+        let wf_pec_torque = d.wf_k1pec * (-1.0 + (-(t68 * d.wf_k2pec)).exp())
+            - p.wf_pesl_nm_per_rad * t68;
         let wf_torque = wf_sec_torque + wf_pec_torque;
-        let we_activation = ph[5].base
-            + ph[5].amp * ((ph[5].t0_s + t37) / ph[5].tau_s).exp();
+        let we_activation = if ph[5].active {
+            ph[5].base + ph[5].amp * ((ph[5].t0_s + t35) / ph[5].tau_s).exp()
+        } else {
+            0.0
+        };
         let we_sec_stretch = y[2] + y[11];
         let we_sec_torque_active = we_activation * d.we_k1sec
-            * (-1.0 + (we_sec_stretch * d.we_k2sec).exp());
-        let t71 = p.wrist_flexion_sign * (d.c51 - y[11]) + d.c59;
-        let t72 = p.we_mmax_nm
+            * (-1.0
+                + (if ph[5].active {
+                    (we_sec_stretch * d.we_k2sec).exp()
+                } else {
+                    1.0
+                }));
+        let t69 = p.wrist_flexion_sign * (d.c51 - y[11]) + d.c59;
+        let t70 = p.we_mmax_nm
             * (we_activation
-                * ((-(t71 / p.we_mxsh_rad).powi(2)).exp() + p.we_mxsl_per_rad * t71));
-        let we_isometric_torque = if t72 < d.c60 { d.c60 } else { t72 };
+                * ((if ph[5].active {
+                    (-(t69 / p.we_mxsh_rad).powi(2)).exp()
+                } else {
+                    0.0
+                }) + p.we_mxsl_per_rad * t69));
+        let we_isometric_torque = if t70 < d.c60 { d.c60 } else { t70 };
         let we_bh = p.we_mvsh
             * (p.we_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
-        let t73 = if we_sec_torque_active < 0.0 { 0.0 } else { we_sec_torque_active };
-        let t74 = p.mvshl * we_bh;
-        let t75 = we_sec_torque_active - we_isometric_torque;
+        let t71 = if we_sec_torque_active < 0.0 { 0.0 } else { we_sec_torque_active };
+        let t72 = p.mvshl * we_bh;
+        let t73 = we_sec_torque_active - we_isometric_torque;
         let we_lengthening_pole = d.c22 * (we_isometric_torque * d.c61);
-        let t76 = p.lengthening_pole_fraction * we_lengthening_pole;
+        let t74 = p.lengthening_pole_fraction * we_lengthening_pole;
         let we_cc_velocity = if ph[5].active {
             if we_sec_torque_active < we_isometric_torque {
-                we_bh * (we_isometric_torque - t73)
-                    / (t73 + p.we_mvsh * we_isometric_torque)
+                we_bh * (we_isometric_torque - t71)
+                    / (t71 + p.we_mvsh * we_isometric_torque)
             } else {
-                if t75 < t76 {
-                    -(t74 * (t75 / (we_lengthening_pole - t75)))
+                if t73 < t74 {
+                    -(t72 * (t73 / (we_lengthening_pole - t73)))
                 } else {
-                    -(t74 * (d.c23 + (t75 - t76) / (d.c24 * we_lengthening_pole)))
+                    -(t72 * (d.c23 + (t73 - t74) / (d.c24 * we_lengthening_pole)))
                 }
             }
         } else {
             -y[5]
         };
         let we_sec_torque = if ph[5].active { we_sec_torque_active } else { 0.0 };
-        let we_pec_torque = d.we_k1pec * (-1.0 + (t70 * d.we_k2pec).exp())
-            + p.we_pesl_nm_per_rad * t70;
+        let we_pec_torque = d.we_k1pec * (-1.0 + (t68 * d.we_k2pec).exp())
+            + p.we_pesl_nm_per_rad * t68;
         let we_torque = we_sec_torque + we_pec_torque;
         let shoulder_muscle_torque = se_torque - sf_torque;
         let elbow_muscle_torque = ee_torque - ef_torque;
         let wrist_muscle_torque = wf_torque - we_torque;
-        let t77 = shoulder_muscle_torque - p.shoulder_viscosity_nm_s_per_rad * y[3]
-            - (t20 * (t19 + (-2.0 * t15 + -2.0 * t16))
-                + (y[4] * y[4] * t28
-                    + (t26 * t27 + ((t19 + t22) * t23 + t24 * t25 - t17 * t25))))
-            - (t34 - d.c12 * t32 + t33 - d.c10 * (p.upper_arm_cm_from_proximal_m * t31)
-                - d.c11 * t32);
-        let t78 = 1.0 / mass_00;
-        let t79 = mass_01 * t78;
-        let t80 = mass_02 * t78;
-        let t81 = mass_11 - mass_00 * t79.powi(2);
-        let t82 = 1.0 / t81;
-        let t83 = t82 * (mass_12 - mass_00 * (t79 * t80));
-        let t84 = elbow_muscle_torque - p.elbow_viscosity_nm_s_per_rad * y[4]
-            - (t20 * t28
-                + (d.c2 * t4 * t9
-                    + (t4 * d.c5 * t9 + (t36 + (t23 * t24 + -2.0 * t35 - t21 * t27)))))
-            - (t34 + t33) - t77 * t79;
+        let t75 = shoulder_muscle_torque - p.shoulder_viscosity_nm_s_per_rad * y[3]
+            - (t17 * t28
+                + (t16 * (t15 + t24)
+                    + (t18 * t27
+                        + (t13 * (-2.0 * t11 + -2.0 * t12 + t24) + y[4] * y[4] * t26)
+                        - t17 * t23)))
+            - (-(d.c12 * t19) - d.c10 * (p.upper_arm_cm_from_proximal_m * s6)
+                - d.c11 * t19 + t31 + t33 + t34);
+        let t76 = 1.0 / mass_00;
+        let t77 = mass_01 * t76;
+        let t78 = mass_02 * t76;
+        let t79 = mass_11 - mass_00 * t77.powi(2);
+        let t80 = 1.0 / t79;
+        let t81 = t80 * (mass_12 - mass_00 * (t77 * t78));
+        let t82 = elbow_muscle_torque - p.elbow_viscosity_nm_s_per_rad * y[4]
+            - (t16 * t28
+                + (t29
+                    + (t13 * t26
+                        + (d.c2 * t3 * s4
+                            + (t3 * d.c5 * s4 + (-2.0 * t20 - t14 * t18))))))
+            - (t31 + t33 + t34) - t75 * t77;
         let wrist_acceleration = 1.0
-            / (d.mass_22 - mass_00 * t80.powi(2) - t81 * t83.powi(2))
-            * (t29
+            / (d.mass_22 - mass_00 * t78.powi(2) - t79 * t81.powi(2))
+            * (t32
                 + (wrist_muscle_torque - p.wrist_viscosity_nm_s_per_rad * y[5]
-                    - (d.c8 * (t2 * t3) * t7 + (t23 * t26 + (t36 - t35 - t17 * t20))))
-                - t77 * t80 - t83 * t84);
-        let elbow_acceleration = t82 * t84 - t83 * wrist_acceleration;
-        let shoulder_acceleration = t77 * t78 - t79 * elbow_acceleration
-            - t80 * wrist_acceleration;
+                    - (t16 * t27 + (t29 + (d.c8 * (t1 * t2) * s5 - t20)) - t13 * t23))
+                - t75 * t78 - t81 * t82);
+        let elbow_acceleration = t80 * t82 - t81 * wrist_acceleration;
+        let shoulder_acceleration = t75 * t76 - t77 * elbow_acceleration
+            - t78 * wrist_acceleration;
         dy[0] = y[3];
         dy[1] = y[4];
         dy[2] = y[5];
@@ -1003,697 +1078,758 @@ impl Arm {
     ) {
         let (p, d) = (&self.p, &self.d);
         *jac = [0.0; DIM * DIM];
-        let t1 = y[0] + y[1];
-        let t2 = y[3] + y[4];
-        let t3 = y[2] + t1;
-        let t4 = y[5] + t2;
-        let t5 = y[3] * t2;
-        let t6 = y[1].cos();
-        let t7 = d.c2 * t5;
-        let t8 = t5 * d.c5;
-        let t9 = y[1] + y[2];
-        let t10 = t9.cos();
-        let t11 = d.c6 * (y[3] * t4);
-        let t12 = t10 * t11;
-        let t13 = y[2].cos();
-        let t14 = d.c8 * (t2 * t4);
-        let t15 = y[0].cos();
-        let t16 = p.upper_arm_length_m * t15;
-        let t17 = t1.cos();
-        let t18 = d.c12 * (p.hand_cm_from_proximal_m * t3.cos());
-        let t19 = y[2].sin();
-        let t20 = t9.sin();
-        let t21 = y[1].sin();
-        let t22 = y[3] + t2;
-        let t23 = d.c8 * t13;
-        let t24 = 2.0 * t23;
-        let t25 = d.c6 * t10;
-        let t26 = t6 * d.c5;
-        let t27 = d.c2 * t6;
-        let mass_00 = 2.0 * t27 + (2.0 * t26 + (2.0 * t25 + (t24 + d.c13)));
-        let mass_11 = t24 + d.c14;
-        let mass_01 = t27 + (t26 + (t25 + mass_11));
-        let mass_12 = t23 + d.mass_22;
-        let mass_02 = t25 + mass_12;
-        let t28 = d.c2 * t21;
-        let t29 = -t28;
-        let t30 = -2.0 * t28;
-        let t31 = d.c5 * t21;
-        let t32 = -t31;
-        let t33 = -2.0 * t31;
-        let t34 = d.c6 * t20;
-        let t35 = -t34;
-        let t36 = -2.0 * t34;
-        let t37 = y[3] * y[4];
-        let t38 = d.c8 * t19;
-        let t39 = -2.0 * t38;
-        let t40 = t36 + t39;
-        let t41 = y[3] * y[5];
-        let t42 = t32 + t35 + t29;
-        let t43 = y[4] * y[4];
-        let t44 = t39 + t35;
-        let t45 = y[4] * y[5];
-        let t46 = t35 - t38;
-        let t47 = y[5] * y[5];
-        let t48 = t29 + t32 + t35;
-        let t49 = t36 + (t30 + t33);
-        let t50 = d.c12 * (p.hand_cm_from_proximal_m * t3.sin());
-        let t51 = t1.sin();
-        let t52 = y[0].sin();
-        let t53 = p.upper_arm_length_m * t52;
-        let t54 = -(d.c11 * (p.forearm_cm_from_proximal_m * t51));
-        let t55 = -t50 - d.c12 * (p.forearm_length_m * t51);
-        let t56 = t38 * t45;
-        let t57 = t11 * t20;
-        let t58 = -t;
-        let se_activation = ph[0].base
-            + ph[0].amp * ((ph[0].t0_s + t58) / ph[0].tau_s).exp();
+        let t1 = y[3] + y[4];
+        let t2 = y[5] + t1;
+        let t3 = y[3] * t1;
+        let (s4, c4) = y[1].sin_cos();
+        let t5 = d.c2 * t3;
+        let t6 = t3 * d.c5;
+        let t7 = d.c6 * (y[3] * t2);
+        let (s8, c8) = y[2].sin_cos();
+        let t9 = d.c8 * (t1 * t2);
+        let (s10, c10) = y[0].sin_cos();
+        let t11 = p.upper_arm_length_m * c10;
+        let t12 = y[3] + t1;
+        let t13 = d.c8 * c8;
+        let t14 = 2.0 * t13;
+        let t15 = c4 * d.c5;
+        let t16 = d.c2 * c4;
+        let mass_11 = t14 + d.c14;
+        let mass_12 = t13 + d.mass_22;
+        let t17 = d.c2 * s4;
+        let t18 = d.c5 * s4;
+        let t19 = y[3] * y[4];
+        let t20 = d.c8 * s8;
+        let t21 = -t20;
+        let t22 = -2.0 * t20;
+        let t23 = y[3] * y[5];
+        let t24 = y[4] * y[4];
+        let t25 = y[4] * y[5];
+        let t26 = y[5] * y[5];
+        let t27 = -t17 - t18;
+        let t28 = -2.0 * t17 + -2.0 * t18;
+        let t29 = p.upper_arm_length_m * s10;
+        let t30 = t20 * t25;
+        let t31 = c8 * s4;
+        let t32 = c4 * s8;
+        let t33 = t31 + t32;
+        let t34 = c4 * c8 - s8 * s4;
+        let t35 = d.c6 * t34;
+        let mass_00 = 2.0 * t35 + (2.0 * t16 + (2.0 * t15 + (t14 + d.c13)));
+        let mass_01 = t35 + (t16 + (t15 + mass_11));
+        let mass_02 = mass_12 + t35;
+        let t36 = d.c6 * t33;
+        let t37 = -2.0 * t36;
+        let t38 = t28 + t37;
+        let t39 = -t36;
+        let t40 = t27 + t39;
+        let t41 = t21 + t39;
+        let t42 = t22 + t37;
+        let t43 = t22 + t39;
+        let t44 = t7 * t33;
+        let t45 = c4 * s10;
+        let t46 = c10 * s4;
+        let t47 = t45 + t46;
+        let t48 = c4 * c10 - s4 * s10;
+        let t49 = -(d.c11 * (p.forearm_cm_from_proximal_m * t47));
+        let t50 = c8 * t48;
+        let t51 = d.c12 * (p.hand_cm_from_proximal_m * (s8 * t48 + c8 * t47));
+        let t52 = -t51;
+        let t53 = -(d.c12 * (p.forearm_length_m * t47));
+        let t54 = t7 * t34;
+        let t55 = d.c12 * (p.hand_cm_from_proximal_m * (t50 - s8 * t47));
+        let t56 = -t;
+        let se_activation = if ph[0].active {
+            ph[0].base + ph[0].amp * ((ph[0].t0_s + t56) / ph[0].tau_s).exp()
+        } else {
+            0.0
+        };
         let se_sec_stretch = y[6] - y[0];
-        let t59 = se_activation * d.se_k1sec;
-        let t60 = (se_sec_stretch * d.se_k2sec).exp();
-        let se_sec_torque_active = t59 * (-1.0 + t60);
-        let t61 = p.shoulder_flexion_sign * (y[6] + d.c18) + d.c19;
-        let t62 = t61 / p.se_mxsh_rad;
-        let t63 = (-t62.powi(2)).exp();
-        let t64 = p.se_mmax_nm * (se_activation * (t63 + p.se_mxsl_per_rad * t61));
-        let t65 = t64 < d.c20;
-        let se_isometric_torque = if t65 { d.c20 } else { t64 };
+        let t57 = se_activation * d.se_k1sec;
+        let t58 = (se_sec_stretch * d.se_k2sec).exp();
+        let se_sec_torque_active = t57 * (-1.0 + (if ph[0].active { t58 } else { 1.0 }));
+        let t59 = p.shoulder_flexion_sign * (y[6] + d.c18) + d.c19;
+        let t60 = t59 / p.se_mxsh_rad;
+        let t61 = (-t60.powi(2)).exp();
+        let t62 = p.se_mmax_nm
+            * (se_activation
+                * ((if ph[0].active { t61 } else { 0.0 }) + p.se_mxsl_per_rad * t59));
+        let t63 = t62 < d.c20;
+        let se_isometric_torque = if t63 { d.c20 } else { t62 };
         let se_bh = p.se_mvsh
             * (p.se_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
-        let t66 = se_sec_torque_active < 0.0;
-        let t67 = if t66 { 0.0 } else { se_sec_torque_active };
-        let t68 = se_isometric_torque - t67;
-        let t69 = t67 + p.se_mvsh * se_isometric_torque;
-        let t70 = se_bh * t68 / t69;
-        let t71 = p.mvshl * se_bh;
-        let t72 = se_sec_torque_active - se_isometric_torque;
+        let t64 = se_sec_torque_active < 0.0;
+        let t65 = if t64 { 0.0 } else { se_sec_torque_active };
+        let t66 = se_isometric_torque - t65;
+        let t67 = t65 + p.se_mvsh * se_isometric_torque;
+        let t68 = se_bh * t66 / t67;
+        let t69 = p.mvshl * se_bh;
+        let t70 = se_sec_torque_active - se_isometric_torque;
         let se_lengthening_pole = d.c22 * (se_isometric_torque * d.c21);
-        let t73 = se_lengthening_pole - t72;
-        let t74 = t72 / t73;
-        let t75 = p.lengthening_pole_fraction * se_lengthening_pole;
-        let t76 = se_lengthening_pole * d.c24;
-        let t77 = (t72 - t75) / t76;
-        let t78 = t72 < t75;
-        let t79 = se_sec_torque_active < se_isometric_torque;
+        let t71 = se_lengthening_pole - t70;
+        let t72 = t70 / t71;
+        let t73 = p.lengthening_pole_fraction * se_lengthening_pole;
+        let t74 = se_lengthening_pole * d.c24;
+        let t75 = (t70 - t73) / t74;
+        let t76 = t70 < t73;
+        let t77 = se_sec_torque_active < se_isometric_torque;
         let se_sec_torque = if ph[0].active { se_sec_torque_active } else { 0.0 };
-        let t80 = y[0] + d.c18;
-        let t81 = (-(t80 * d.se_k2pec)).exp();
-        let se_pec_torque = d.se_k1pec * (-1.0 + t81) - p.se_pesl_nm_per_rad * t80;
+        let t78 = y[0] + d.c18;
+        let t79 = (-(t78 * d.se_k2pec)).exp();
+        let se_pec_torque = d.se_k1pec * (-1.0 + t79) - p.se_pesl_nm_per_rad * t78;
         let se_torque = se_sec_torque + se_pec_torque;
-        let sf_activation = ph[1].base
-            + ph[1].amp * ((ph[1].t0_s + t58) / ph[1].tau_s).exp();
+        let sf_activation = if ph[1].active {
+            ph[1].base + ph[1].amp * ((ph[1].t0_s + t56) / ph[1].tau_s).exp()
+        } else {
+            0.0
+        };
         let sf_sec_stretch = y[0] + y[7];
-        let t82 = sf_activation * d.sf_k1sec;
-        let t83 = (sf_sec_stretch * d.sf_k2sec).exp();
-        let sf_sec_torque_active = t82 * (-1.0 + t83);
-        let t84 = p.shoulder_flexion_sign * (d.c18 - y[7]) + d.c29;
-        let t85 = t84 / p.sf_mxsh_rad;
-        let t86 = (-t85.powi(2)).exp();
-        let t87 = p.sf_mmax_nm * (sf_activation * (t86 + p.sf_mxsl_per_rad * t84));
-        let t88 = t87 < d.c30;
-        let sf_isometric_torque = if t88 { d.c30 } else { t87 };
+        let t80 = sf_activation * d.sf_k1sec;
+        let t81 = (sf_sec_stretch * d.sf_k2sec).exp();
+        let sf_sec_torque_active = t80 * (-1.0 + (if ph[1].active { t81 } else { 1.0 }));
+        let t82 = p.shoulder_flexion_sign * (d.c18 - y[7]) + d.c29;
+        let t83 = t82 / p.sf_mxsh_rad;
+        let t84 = (-t83.powi(2)).exp();
+        let t85 = p.sf_mmax_nm
+            * (sf_activation
+                * ((if ph[1].active { t84 } else { 0.0 }) + p.sf_mxsl_per_rad * t82));
+        let t86 = t85 < d.c30;
+        let sf_isometric_torque = if t86 { d.c30 } else { t85 };
         let sf_bh = p.sf_mvsh
             * (p.sf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
-        let t89 = sf_sec_torque_active < 0.0;
-        let t90 = if t89 { 0.0 } else { sf_sec_torque_active };
-        let t91 = sf_isometric_torque - t90;
-        let t92 = t90 + p.sf_mvsh * sf_isometric_torque;
-        let t93 = sf_bh * t91 / t92;
-        let t94 = p.mvshl * sf_bh;
-        let t95 = sf_sec_torque_active - sf_isometric_torque;
+        let t87 = sf_sec_torque_active < 0.0;
+        let t88 = if t87 { 0.0 } else { sf_sec_torque_active };
+        let t89 = sf_isometric_torque - t88;
+        let t90 = t88 + p.sf_mvsh * sf_isometric_torque;
+        let t91 = sf_bh * t89 / t90;
+        let t92 = p.mvshl * sf_bh;
+        let t93 = sf_sec_torque_active - sf_isometric_torque;
         let sf_lengthening_pole = d.c22 * (sf_isometric_torque * d.c31);
-        let t96 = sf_lengthening_pole - t95;
-        let t97 = t95 / t96;
-        let t98 = p.lengthening_pole_fraction * sf_lengthening_pole;
-        let t99 = d.c24 * sf_lengthening_pole;
-        let t100 = (t95 - t98) / t99;
-        let t101 = t95 < t98;
-        let t102 = sf_sec_torque_active < sf_isometric_torque;
+        let t94 = sf_lengthening_pole - t93;
+        let t95 = t93 / t94;
+        let t96 = p.lengthening_pole_fraction * sf_lengthening_pole;
+        let t97 = d.c24 * sf_lengthening_pole;
+        let t98 = (t93 - t96) / t97;
+        let t99 = t93 < t96;
+        let t100 = sf_sec_torque_active < sf_isometric_torque;
         let sf_sec_torque = if ph[1].active { sf_sec_torque_active } else { 0.0 };
-        let t103 = (t80 * d.sf_k2pec).exp();
-        let sf_pec_torque = d.sf_k1pec * (-1.0 + t103) + p.sf_pesl_nm_per_rad * t80;
+        let t101 = (t78 * d.sf_k2pec).exp();
+        let sf_pec_torque = d.sf_k1pec * (-1.0 + t101) + p.sf_pesl_nm_per_rad * t78;
         let sf_torque = sf_sec_torque + sf_pec_torque;
-        let ee_activation = ph[2].base
-            + ph[2].amp * ((ph[2].t0_s + t58) / ph[2].tau_s).exp();
+        let ee_activation = if ph[2].active {
+            ph[2].base + ph[2].amp * ((ph[2].t0_s + t56) / ph[2].tau_s).exp()
+        } else {
+            0.0
+        };
         let ee_sec_stretch = y[8] - y[1];
-        let t104 = ee_activation * d.ee_k1sec;
-        let t105 = (ee_sec_stretch * d.ee_k2sec).exp();
-        let ee_sec_torque_active = t104 * (-1.0 + t105);
-        let t106 = p.elbow_flexion_sign * (y[8] + d.c36) + d.c37;
-        let t107 = t106 / p.ee_mxsh_rad;
-        let t108 = (-t107.powi(2)).exp();
-        let t109 = p.ee_mmax_nm * (ee_activation * (t108 + p.ee_mxsl_per_rad * t106));
-        let t110 = t109 < d.c38;
-        let ee_isometric_torque = if t110 { d.c38 } else { t109 };
+        let t102 = ee_activation * d.ee_k1sec;
+        let t103 = (ee_sec_stretch * d.ee_k2sec).exp();
+        let ee_sec_torque_active = t102
+            * (-1.0 + (if ph[2].active { t103 } else { 1.0 }));
+        let t104 = p.elbow_flexion_sign * (y[8] + d.c36) + d.c37;
+        let t105 = t104 / p.ee_mxsh_rad;
+        let t106 = (-t105.powi(2)).exp();
+        let t107 = p.ee_mmax_nm
+            * (ee_activation
+                * ((if ph[2].active { t106 } else { 0.0 }) + p.ee_mxsl_per_rad * t104));
+        let t108 = t107 < d.c38;
+        let ee_isometric_torque = if t108 { d.c38 } else { t107 };
         let ee_bh = p.ee_mvsh
             * (p.ee_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
-        let t111 = ee_sec_torque_active < 0.0;
-        let t112 = if t111 { 0.0 } else { ee_sec_torque_active };
-        let t113 = ee_isometric_torque - t112;
-        let t114 = t112 + p.ee_mvsh * ee_isometric_torque;
-        let t115 = ee_bh * t113 / t114;
-        let t116 = p.mvshl * ee_bh;
-        let t117 = ee_sec_torque_active - ee_isometric_torque;
+        let t109 = ee_sec_torque_active < 0.0;
+        let t110 = if t109 { 0.0 } else { ee_sec_torque_active };
+        let t111 = ee_isometric_torque - t110;
+        let t112 = t110 + p.ee_mvsh * ee_isometric_torque;
+        let t113 = ee_bh * t111 / t112;
+        let t114 = p.mvshl * ee_bh;
+        let t115 = ee_sec_torque_active - ee_isometric_torque;
         let ee_lengthening_pole = d.c22 * (ee_isometric_torque * d.c39);
-        let t118 = ee_lengthening_pole - t117;
-        let t119 = t117 / t118;
-        let t120 = p.lengthening_pole_fraction * ee_lengthening_pole;
-        let t121 = d.c24 * ee_lengthening_pole;
-        let t122 = (t117 - t120) / t121;
-        let t123 = t117 < t120;
-        let t124 = ee_sec_torque_active < ee_isometric_torque;
+        let t116 = ee_lengthening_pole - t115;
+        let t117 = t115 / t116;
+        let t118 = p.lengthening_pole_fraction * ee_lengthening_pole;
+        let t119 = d.c24 * ee_lengthening_pole;
+        let t120 = (t115 - t118) / t119;
+        let t121 = t115 < t118;
+        let t122 = ee_sec_torque_active < ee_isometric_torque;
         let ee_sec_torque = if ph[2].active { ee_sec_torque_active } else { 0.0 };
-        let t125 = y[1] + d.c36;
-        let t126 = (-(t125 * d.ee_k2pec)).exp();
-        let ee_pec_torque = d.ee_k1pec * (-1.0 + t126) - p.ee_pesl_nm_per_rad * t125;
+        let t123 = y[1] + d.c36;
+        let t124 = (-(t123 * d.ee_k2pec)).exp();
+        let ee_pec_torque = d.ee_k1pec * (-1.0 + t124) - p.ee_pesl_nm_per_rad * t123;
         let ee_torque = ee_sec_torque + ee_pec_torque;
-        let ef_activation = ph[3].base
-            + ph[3].amp * ((ph[3].t0_s + t58) / ph[3].tau_s).exp();
+        let ef_activation = if ph[3].active {
+            ph[3].base + ph[3].amp * ((ph[3].t0_s + t56) / ph[3].tau_s).exp()
+        } else {
+            0.0
+        };
         let ef_sec_stretch = y[1] + y[9];
-        let t127 = ef_activation * d.ef_k1sec;
-        let t128 = (ef_sec_stretch * d.ef_k2sec).exp();
-        let ef_sec_torque_active = t127 * (-1.0 + t128);
-        let t129 = p.elbow_flexion_sign * (d.c36 - y[9]) + d.c44;
-        let t130 = t129 / p.ef_mxsh_rad;
-        let t131 = (-t130.powi(2)).exp();
-        let t132 = p.ef_mmax_nm * (ef_activation * (t131 + p.ef_mxsl_per_rad * t129));
-        let t133 = t132 < d.c45;
-        let ef_isometric_torque = if t133 { d.c45 } else { t132 };
+        let t125 = ef_activation * d.ef_k1sec;
+        let t126 = (ef_sec_stretch * d.ef_k2sec).exp();
+        let ef_sec_torque_active = t125
+            * (-1.0 + (if ph[3].active { t126 } else { 1.0 }));
+        let t127 = p.elbow_flexion_sign * (d.c36 - y[9]) + d.c44;
+        let t128 = t127 / p.ef_mxsh_rad;
+        let t129 = (-t128.powi(2)).exp();
+        let t130 = p.ef_mmax_nm
+            * (ef_activation
+                * ((if ph[3].active { t129 } else { 0.0 }) + p.ef_mxsl_per_rad * t127));
+        let t131 = t130 < d.c45;
+        let ef_isometric_torque = if t131 { d.c45 } else { t130 };
         let ef_bh = p.ef_mvsh
             * (p.ef_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
-        let t134 = ef_sec_torque_active < 0.0;
-        let t135 = if t134 { 0.0 } else { ef_sec_torque_active };
-        let t136 = ef_isometric_torque - t135;
-        let t137 = t135 + p.ef_mvsh * ef_isometric_torque;
-        let t138 = ef_bh * t136 / t137;
-        let t139 = p.mvshl * ef_bh;
-        let t140 = ef_sec_torque_active - ef_isometric_torque;
+        let t132 = ef_sec_torque_active < 0.0;
+        let t133 = if t132 { 0.0 } else { ef_sec_torque_active };
+        let t134 = ef_isometric_torque - t133;
+        let t135 = t133 + p.ef_mvsh * ef_isometric_torque;
+        let t136 = ef_bh * t134 / t135;
+        let t137 = p.mvshl * ef_bh;
+        let t138 = ef_sec_torque_active - ef_isometric_torque;
         let ef_lengthening_pole = d.c22 * (ef_isometric_torque * d.c46);
-        let t141 = ef_lengthening_pole - t140;
-        let t142 = t140 / t141;
-        let t143 = p.lengthening_pole_fraction * ef_lengthening_pole;
-        let t144 = d.c24 * ef_lengthening_pole;
-        let t145 = (t140 - t143) / t144;
-        let t146 = t140 < t143;
-        let t147 = ef_sec_torque_active < ef_isometric_torque;
+        let t139 = ef_lengthening_pole - t138;
+        let t140 = t138 / t139;
+        let t141 = p.lengthening_pole_fraction * ef_lengthening_pole;
+        let t142 = d.c24 * ef_lengthening_pole;
+        let t143 = (t138 - t141) / t142;
+        let t144 = t138 < t141;
+        let t145 = ef_sec_torque_active < ef_isometric_torque;
         let ef_sec_torque = if ph[3].active { ef_sec_torque_active } else { 0.0 };
-        let t148 = (t125 * d.ef_k2pec).exp();
-        let ef_pec_torque = d.ef_k1pec * (-1.0 + t148) + p.ef_pesl_nm_per_rad * t125;
+        let t146 = (t123 * d.ef_k2pec).exp();
+        let ef_pec_torque = d.ef_k1pec * (-1.0 + t146) + p.ef_pesl_nm_per_rad * t123;
         let ef_torque = ef_sec_torque + ef_pec_torque;
-        let wf_activation = ph[4].base
-            + ph[4].amp * ((ph[4].t0_s + t58) / ph[4].tau_s).exp();
+        let wf_activation = if ph[4].active {
+            ph[4].base + ph[4].amp * ((ph[4].t0_s + t56) / ph[4].tau_s).exp()
+        } else {
+            0.0
+        };
         let wf_sec_stretch = y[10] - y[2];
-        let t149 = wf_activation * d.wf_k1sec;
-        let t150 = (wf_sec_stretch * d.wf_k2sec).exp();
-        let wf_sec_torque_active = t149 * (-1.0 + t150);
-        let t151 = p.wrist_flexion_sign * (y[10] + d.c51) + d.c52;
-        let t152 = t151 / p.wf_mxsh_rad;
-        let t153 = (-t152.powi(2)).exp();
-        let t154 = p.wf_mmax_nm * (wf_activation * (t153 + p.wf_mxsl_per_rad * t151));
-        let t155 = t154 < d.c53;
-        let wf_isometric_torque = if t155 { d.c53 } else { t154 };
+        let t147 = wf_activation * d.wf_k1sec;
+        let t148 = (wf_sec_stretch * d.wf_k2sec).exp();
+        let wf_sec_torque_active = t147
+            * (-1.0 + (if ph[4].active { t148 } else { 1.0 }));
+        let t149 = p.wrist_flexion_sign * (y[10] + d.c51) + d.c52;
+        let t150 = t149 / p.wf_mxsh_rad;
+        let t151 = (-t150.powi(2)).exp();
+        let t152 = p.wf_mmax_nm
+            * (wf_activation
+                * ((if ph[4].active { t151 } else { 0.0 }) + p.wf_mxsl_per_rad * t149));
+        let t153 = t152 < d.c53;
+        let wf_isometric_torque = if t153 { d.c53 } else { t152 };
         let wf_bh = p.wf_mvsh
             * (p.wf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
-        let t156 = wf_sec_torque_active < 0.0;
-        let t157 = if t156 { 0.0 } else { wf_sec_torque_active };
-        let t158 = wf_isometric_torque - t157;
-        let t159 = t157 + p.wf_mvsh * wf_isometric_torque;
-        let t160 = wf_bh * t158 / t159;
-        let t161 = p.mvshl * wf_bh;
-        let t162 = wf_sec_torque_active - wf_isometric_torque;
+        let t154 = wf_sec_torque_active < 0.0;
+        let t155 = if t154 { 0.0 } else { wf_sec_torque_active };
+        let t156 = wf_isometric_torque - t155;
+        let t157 = t155 + p.wf_mvsh * wf_isometric_torque;
+        let t158 = wf_bh * t156 / t157;
+        let t159 = p.mvshl * wf_bh;
+        let t160 = wf_sec_torque_active - wf_isometric_torque;
         let wf_lengthening_pole = d.c22 * (wf_isometric_torque * d.c54);
-        let t163 = wf_lengthening_pole - t162;
-        let t164 = t162 / t163;
-        let t165 = p.lengthening_pole_fraction * wf_lengthening_pole;
-        let t166 = d.c24 * wf_lengthening_pole;
-        let t167 = (t162 - t165) / t166;
-        let t168 = t162 < t165;
-        let t169 = wf_sec_torque_active < wf_isometric_torque;
+        let t161 = wf_lengthening_pole - t160;
+        let t162 = t160 / t161;
+        let t163 = p.lengthening_pole_fraction * wf_lengthening_pole;
+        let t164 = d.c24 * wf_lengthening_pole;
+        let t165 = (t160 - t163) / t164;
+        let t166 = t160 < t163;
+        let t167 = wf_sec_torque_active < wf_isometric_torque;
         let wf_sec_torque = if ph[4].active { wf_sec_torque_active } else { 0.0 };
-        let t170 = y[2] + d.c51;
-        let t171 = (-(t170 * d.wf_k2pec)).exp();
-        let wf_pec_torque = d.wf_k1pec * (-1.0 + t171) - p.wf_pesl_nm_per_rad * t170;
+        let t168 = y[2] + d.c51;
+        let t169 = (-(t168 * d.wf_k2pec)).exp();
+        let wf_pec_torque = d.wf_k1pec * (-1.0 + t169) - p.wf_pesl_nm_per_rad * t168;
         let wf_torque = wf_sec_torque + wf_pec_torque;
-        let we_activation = ph[5].base
-            + ph[5].amp * ((ph[5].t0_s + t58) / ph[5].tau_s).exp();
+        let we_activation = if ph[5].active {
+            ph[5].base + ph[5].amp * ((ph[5].t0_s + t56) / ph[5].tau_s).exp()
+        } else {
+            0.0
+        };
         let we_sec_stretch = y[2] + y[11];
-        let t172 = we_activation * d.we_k1sec;
-        let t173 = (we_sec_stretch * d.we_k2sec).exp();
-        let we_sec_torque_active = t172 * (-1.0 + t173);
-        let t174 = p.wrist_flexion_sign * (d.c51 - y[11]) + d.c59;
-        let t175 = t174 / p.we_mxsh_rad;
-        let t176 = (-t175.powi(2)).exp();
-        let t177 = p.we_mmax_nm * (we_activation * (t176 + p.we_mxsl_per_rad * t174));
-        let t178 = t177 < d.c60;
-        let we_isometric_torque = if t178 { d.c60 } else { t177 };
+        let t170 = we_activation * d.we_k1sec;
+        let t171 = (we_sec_stretch * d.we_k2sec).exp();
+        let we_sec_torque_active = t170
+            * (-1.0 + (if ph[5].active { t171 } else { 1.0 }));
+        let t172 = p.wrist_flexion_sign * (d.c51 - y[11]) + d.c59;
+        let t173 = t172 / p.we_mxsh_rad;
+        let t174 = (-t173.powi(2)).exp();
+        let t175 = p.we_mmax_nm
+            * (we_activation
+                * ((if ph[5].active { t174 } else { 0.0 }) + p.we_mxsl_per_rad * t172));
+        let t176 = t175 < d.c60;
+        let we_isometric_torque = if t176 { d.c60 } else { t175 };
         let we_bh = p.we_mvsh
             * (p.we_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
-        let t179 = we_sec_torque_active < 0.0;
-        let t180 = if t179 { 0.0 } else { we_sec_torque_active };
-        let t181 = we_isometric_torque - t180;
-        let t182 = t180 + p.we_mvsh * we_isometric_torque;
-        let t183 = we_bh * t181 / t182;
-        let t184 = p.mvshl * we_bh;
-        let t185 = we_sec_torque_active - we_isometric_torque;
+        let t177 = we_sec_torque_active < 0.0;
+        let t178 = if t177 { 0.0 } else { we_sec_torque_active };
+        let t179 = we_isometric_torque - t178;
+        let t180 = t178 + p.we_mvsh * we_isometric_torque;
+        let t181 = we_bh * t179 / t180;
+        let t182 = p.mvshl * we_bh;
+        let t183 = we_sec_torque_active - we_isometric_torque;
         let we_lengthening_pole = d.c22 * (we_isometric_torque * d.c61);
-        let t186 = we_lengthening_pole - t185;
-        let t187 = t185 / t186;
-        let t188 = p.lengthening_pole_fraction * we_lengthening_pole;
-        let t189 = d.c24 * we_lengthening_pole;
-        let t190 = (t185 - t188) / t189;
-        let t191 = t185 < t188;
-        let t192 = we_sec_torque_active < we_isometric_torque;
+        let t184 = we_lengthening_pole - t183;
+        let t185 = t183 / t184;
+        let t186 = p.lengthening_pole_fraction * we_lengthening_pole;
+        let t187 = d.c24 * we_lengthening_pole;
+        let t188 = (t183 - t186) / t187;
+        let t189 = t183 < t186;
+        let t190 = we_sec_torque_active < we_isometric_torque;
         let we_sec_torque = if ph[5].active { we_sec_torque_active } else { 0.0 };
-        let t193 = (t170 * d.we_k2pec).exp();
-        let we_pec_torque = d.we_k1pec * (-1.0 + t193) + p.we_pesl_nm_per_rad * t170;
+        let t191 = (t168 * d.we_k2pec).exp();
+        let we_pec_torque = d.we_k1pec * (-1.0 + t191) + p.we_pesl_nm_per_rad * t168;
         let we_torque = we_sec_torque + we_pec_torque;
         let shoulder_muscle_torque = se_torque - sf_torque;
         let elbow_muscle_torque = ee_torque - ef_torque;
         let wrist_muscle_torque = wf_torque - we_torque;
-        let t194 = shoulder_muscle_torque - p.shoulder_viscosity_nm_s_per_rad * y[3]
-            - (t37 * t49
-                + (t43 * t48 + (t46 * t47 + (t40 * t41 + t44 * t45 - t34 * t45))))
-            - (t55 - d.c12 * t53 + t54 - d.c10 * (p.upper_arm_cm_from_proximal_m * t52)
-                - d.c11 * t53);
-        let t195 = 1.0 / mass_00;
-        let t196 = mass_01 * t195;
-        let t197 = mass_02 * t195;
-        let t198 = mass_11 - mass_00 * t196.powi(2);
-        let t199 = 1.0 / t198;
-        let t200 = t199 * (mass_12 - mass_00 * (t196 * t197));
-        let t201 = 1.0 / (d.mass_22 - mass_00 * t197.powi(2) - t198 * t200.powi(2));
-        let t202 = elbow_muscle_torque - p.elbow_viscosity_nm_s_per_rad * y[4]
-            - (t37 * t48
-                + (t7 * t21 + (t8 * t21 + (t57 + (t41 * t44 + -2.0 * t56 - t38 * t47)))))
-            - (t55 + t54) - t194 * t196;
-        let wrist_acceleration = t201
-            * (t50
+        let t192 = shoulder_muscle_torque - p.shoulder_viscosity_nm_s_per_rad * y[3]
+            - (t25 * t43
+                + (t23 * t42 + (t26 * t41 + (t19 * t38 + t24 * t40) - t25 * t36)))
+            - (-(d.c12 * t29) - d.c10 * (p.upper_arm_cm_from_proximal_m * s10)
+                - d.c11 * t29 + t49 + t52 + t53);
+        let t193 = 1.0 / mass_00;
+        let t194 = mass_01 * t193;
+        let t195 = mass_02 * t193;
+        let t196 = mass_11 - mass_00 * t194.powi(2);
+        let t197 = 1.0 / t196;
+        let t198 = t197 * (mass_12 - mass_00 * (t194 * t195));
+        let t199 = 1.0 / (d.mass_22 - mass_00 * t195.powi(2) - t196 * t198.powi(2));
+        let t200 = elbow_muscle_torque - p.elbow_viscosity_nm_s_per_rad * y[4]
+            - (t23 * t43
+                + (t44 + (t19 * t40 + (t5 * s4 + (t6 * s4 + (-2.0 * t30 - t20 * t26))))))
+            - (t49 + t52 + t53) - t192 * t194;
+        let wrist_acceleration = t199
+            * (t51
                 + (wrist_muscle_torque - p.wrist_viscosity_nm_s_per_rad * y[5]
-                    - (t14 * t19 + (t41 * t46 + (t57 - t56 - t34 * t37)))) - t194 * t197
-                - t200 * t202);
-        let elbow_acceleration = t199 * t202 - t200 * wrist_acceleration;
-        let shoulder_acceleration = t194 * t195 - t196 * elbow_acceleration
-            - t197 * wrist_acceleration;
-        let t203 = t59 * (d.se_k2sec * t60);
-        let t204 = -t203;
-        let t205 = t82 * (d.sf_k2sec * t83);
-        let t206 = if ph[1].active { t205 } else { 0.0 };
-        let t207 = -(d.c11 * (p.forearm_cm_from_proximal_m * t17));
-        let t208 = -t18 - d.c12 * (p.forearm_length_m * t17);
-        let t209 = (if ph[0].active { t204 } else { 0.0 })
-            + (-(d.se_k1pec * (d.se_k2pec * t81)) + d.c64)
-            - (t206 + (p.sf_pesl_nm_per_rad + d.sf_k1pec * (d.sf_k2pec * t103)))
-            - (t208 - t16 * d.c12 + t207 - p.upper_arm_cm_from_proximal_m * t15 * d.c10
-                - t16 * d.c11);
-        let t210 = -(t208 + t207);
-        let t211 = t210 - t196 * t209;
-        let t212 = t201 * (t18 - t197 * t209 - t200 * t211);
-        let t213 = t199 * t211 - t200 * t212;
-        let t214 = if t66 { 0.0 } else { t204 };
-        let t215 = if t89 { 0.0 } else { t205 };
-        let t216 = -2.0 * t25;
-        let t217 = -t25;
-        let t218 = -t27 - t26 + t217;
-        let t219 = -(t25 * t45);
-        let t220 = t25 * t41;
-        let t221 = t104 * (d.ee_k2sec * t105);
-        let t222 = -t221;
-        let t223 = t127 * (d.ef_k2sec * t128);
+                    - (t23 * t41 + (t44 + (t9 * s8 - t30)) - t19 * t36)) - t192 * t195
+                - t198 * t200);
+        let elbow_acceleration = t197 * t200 - t198 * wrist_acceleration;
+        let shoulder_acceleration = t192 * t193 - t194 * elbow_acceleration
+            - t195 * wrist_acceleration;
+        let t201 = d.se_k2sec * t58;
+        let t202 = t57 * (if ph[0].active { -t201 } else { 0.0 });
+        let t203 = t80 * (if ph[1].active { d.sf_k2sec * t81 } else { 0.0 });
+        let t204 = if ph[1].active { t203 } else { 0.0 };
+        let t205 = -(d.c12 * (p.forearm_length_m * t48));
+        let t206 = d.c12 * (p.hand_cm_from_proximal_m * (t50 + s8 * (-t45 - t46)));
+        let t207 = -t206;
+        let t208 = -(d.c11 * (p.forearm_cm_from_proximal_m * t48));
+        let t209 = (if ph[0].active { t202 } else { 0.0 })
+            + (-(d.se_k1pec * (d.se_k2pec * t79)) + d.c64)
+            - (t204 + (p.sf_pesl_nm_per_rad + d.sf_k1pec * (d.sf_k2pec * t101)))
+            - (-(t11 * d.c12) - p.upper_arm_cm_from_proximal_m * c10 * d.c10
+                - t11 * d.c11 + t208 + t207 + t205);
+        let t210 = -(t207 + t208 + t205);
+        let t211 = t210 - t194 * t209;
+        let t212 = t199 * (t206 - t195 * t209 - t198 * t211);
+        let t213 = t197 * t211 - t198 * t212;
+        let t214 = if t64 { 0.0 } else { t202 };
+        let t215 = if t87 { 0.0 } else { t203 };
+        let t216 = -t35;
+        let t217 = -(t25 * t35);
+        let t218 = -2.0 * t35;
+        let t219 = t23 * t35;
+        let t220 = -t16 - t15 + t216;
+        let t221 = d.ee_k2sec * t103;
+        let t222 = t102 * (if ph[2].active { -t221 } else { 0.0 });
+        let t223 = t125 * (if ph[3].active { d.ef_k2sec * t126 } else { 0.0 });
         let t224 = if ph[3].active { t223 } else { 0.0 };
-        let t225 = -t220;
-        let t226 = t25 * t37;
+        let t225 = -t219;
+        let t226 = t19 * t35;
         let t227 = -t226;
-        let t228 = t210
-            - (t37 * (t216 + (-2.0 * t27 + -2.0 * t26))
-                + (t43 * t218 + (-2.0 * t220 + t219 + t219 - t25 * t47)))
-            - ((t30 + (t33 + t36)) * shoulder_acceleration + t42 * elbow_acceleration
-                - t34 * wrist_acceleration);
-        let t229 = (if ph[2].active { t222 } else { 0.0 })
-            + (-(d.ee_k1pec * (d.ee_k2pec * t126)) + d.c65)
-            - (t224 + (p.ef_pesl_nm_per_rad + d.ef_k1pec * (d.ef_k2pec * t148)))
-            - (t37 * t218 + (t6 * t7 + (t6 * t8 + (t12 + t225)))) + t210
-            - t42 * shoulder_acceleration - t196 * t228;
-        let t230 = t201
-            * (t18 - (t12 + t227 + t225) + t34 * shoulder_acceleration - t197 * t228
-                - t200 * t229);
-        let t231 = t199 * t229 - t200 * t230;
-        let t232 = if t111 { 0.0 } else { t222 };
-        let t233 = if t134 { 0.0 } else { t223 };
-        let t234 = t217 - t23;
-        let t235 = -2.0 * t23;
-        let t236 = t235 + t217;
-        let t237 = t23 * t45;
-        let t238 = t149 * (d.wf_k2sec * t150);
-        let t239 = -t238;
-        let t240 = t172 * (d.we_k2sec * t173);
-        let t241 = if ph[5].active { t240 } else { 0.0 };
-        let t242 = t18
-            - (-2.0 * t226
-                + (t47 * t234 + (t41 * (t216 + t235) + t45 * t236 + t219) - t25 * t43))
-            - (t46 * wrist_acceleration
-                + (t40 * shoulder_acceleration + t44 * elbow_acceleration));
-        let t243 = t38 * elbow_acceleration;
-        let t244 = t18 - (t12 + (t41 * t236 + -2.0 * t237 - t23 * t47) + t227)
-            - (t44 * shoulder_acceleration + -2.0 * t243 - t38 * wrist_acceleration)
-            - t196 * t242;
-        let t245 = t201
-            * (t18
-                + ((if ph[4].active { t239 } else { 0.0 })
-                    + (-(d.wf_k1pec * (d.wf_k2pec * t171)) + d.c66)
-                    - (t241 + (p.we_pesl_nm_per_rad + d.we_k1pec * (d.we_k2pec * t193)))
-                    - (t13 * t14 + (t41 * t234 + (t12 - t237 + t227))))
-                - (t46 * shoulder_acceleration - t243) - t197 * t242 - t200 * t244);
-        let t246 = t199 * t244 - t200 * t245;
-        let t247 = if t156 { 0.0 } else { t239 };
-        let t248 = if t179 { 0.0 } else { t240 };
-        let t249 = d.c67 - (y[4] * t49 + y[5] * t40);
-        let t250 = y[4] * t48;
-        let t251 = t20 * (d.c6 * (y[3] + t4));
-        let t252 = y[5] * t44;
-        let t253 = t19 * (d.c8 * (t2 + t4));
-        let t254 = y[5] * t46;
-        let t255 = -(y[4] * t34);
-        let t256 = -(t250 + (t21 * (d.c2 * t22) + (t21 * (d.c5 * t22) + (t251 + t252))))
-            - t196 * t249;
-        let t257 = t201 * (-(t253 + (t254 + (t251 + t255))) - t197 * t249 - t200 * t256);
-        let t258 = t199 * t256 - t200 * t257;
-        let t259 = y[3] * t49 + (2.0 * t250 + (t252 - y[5] * t34));
-        let t260 = t20 * (y[3] * d.c6);
-        let t261 = y[5] * t38;
-        let t262 = -2.0 * t261;
-        let t263 = d.c68
-            - (y[3] * t48
-                + (t21 * (y[3] * d.c2) + (t21 * (y[3] * d.c5) + (t260 + t262))))
-            + t196 * t259;
-        let t264 = t201
-            * (t197 * t259 - (t253 + (t260 - t261 - y[3] * t34)) - t200 * t263);
-        let t265 = t199 * t263 - t200 * t264;
-        let t266 = 2.0 * t254 + (y[3] * t40 + y[4] * t44 + t255);
-        let t267 = y[4] * t38;
-        let t268 = t196 * t266 - (t260 + (t262 + (y[3] * t44 + -2.0 * t267)));
-        let t269 = t201
-            * (d.c69 - (t19 * (t2 * d.c8) + (y[3] * t46 + (t260 - t267))) + t197 * t266
-                - t200 * t268);
-        let t270 = t199 * t268 - t200 * t269;
-        let t271 = if ph[0].active { t203 } else { 0.0 };
-        let t272 = t196 * t271;
-        let t273 = t201 * (t200 * t272 - t197 * t271);
-        let t274 = -(t199 * t272) - t200 * t273;
-        let t275 = if t65 {
+        let t228 = d.c6 * (-t31 - t32);
+        let t229 = 2.0 * t228;
+        let t230 = t27 + t228;
+        let t231 = t210
+            - (-2.0 * t219
+                + (t19 * (t218 + (-2.0 * t16 + -2.0 * t15)) + t24 * t220 - t26 * t35
+                    + t217) + t217)
+            - (wrist_acceleration * t228
+                + (shoulder_acceleration * (t28 + t229) + elbow_acceleration * t230));
+        let t232 = (if ph[2].active { t222 } else { 0.0 })
+            + (-(d.ee_k1pec * (d.ee_k2pec * t124)) + d.c65)
+            - (t224 + (p.ef_pesl_nm_per_rad + d.ef_k1pec * (d.ef_k2pec * t146)))
+            - (t54 + (t19 * t220 + (c4 * t5 + c4 * t6)) + t225) + t210
+            - shoulder_acceleration * t230 - t194 * t231;
+        let t233 = t199
+            * (t206 - (t54 + t225 + t227) - shoulder_acceleration * t228 - t195 * t231
+                - t198 * t232);
+        let t234 = t197 * t232 - t198 * t233;
+        let t235 = if t109 { 0.0 } else { t222 };
+        let t236 = if t132 { 0.0 } else { t223 };
+        let t237 = -2.0 * t13;
+        let t238 = t237 + t216;
+        let t239 = t216 - t13;
+        let t240 = t13 * t25;
+        let t241 = d.wf_k2sec * t148;
+        let t242 = t147 * (if ph[4].active { -t241 } else { 0.0 });
+        let t243 = t170 * (if ph[5].active { d.we_k2sec * t171 } else { 0.0 });
+        let t244 = if ph[5].active { t243 } else { 0.0 };
+        let t245 = t22 + t228;
+        let t246 = t228 + t21;
+        let t247 = t55
+            - (t25 * t238
+                + (t23 * (t218 + t237)
+                    + (t26 * t239 + (-2.0 * t226 - t24 * t35) + t217)))
+            - (wrist_acceleration * t246
+                + (shoulder_acceleration * (t22 + t229) + elbow_acceleration * t245));
+        let t248 = t20 * elbow_acceleration;
+        let t249 = t55 - (t23 * t238 + (t54 + (-2.0 * t240 - t13 * t26 + t227)))
+            - (shoulder_acceleration * t245 + -2.0 * t248 - t20 * wrist_acceleration)
+            - t194 * t247;
+        let t250 = t199
+            * (t55
+                + ((if ph[4].active { t242 } else { 0.0 })
+                    + (-(d.wf_k1pec * (d.wf_k2pec * t169)) + d.c66)
+                    - (t244 + (p.we_pesl_nm_per_rad + d.we_k1pec * (d.we_k2pec * t191)))
+                    - (t23 * t239 + (t54 + (c8 * t9 - t240)) + t227))
+                - (shoulder_acceleration * t246 - t248) - t195 * t247 - t198 * t249);
+        let t251 = t197 * t249 - t198 * t250;
+        let t252 = if t154 { 0.0 } else { t242 };
+        let t253 = if t177 { 0.0 } else { t243 };
+        let t254 = d.c67 - (y[5] * t42 + y[4] * t38);
+        let t255 = y[5] * t43;
+        let t256 = d.c6 * (y[3] + t2) * t33;
+        let t257 = y[4] * t40;
+        let t258 = -(y[4] * t36);
+        let t259 = y[5] * t41;
+        let t260 = s8 * (d.c8 * (t1 + t2));
+        let t261 = -(t255 + (t256 + (t257 + (s4 * (d.c2 * t12) + s4 * (d.c5 * t12)))))
+            - t194 * t254;
+        let t262 = t199 * (-(t259 + (t256 + t260) + t258) - t195 * t254 - t198 * t261);
+        let t263 = t197 * t261 - t198 * t262;
+        let t264 = t255 + (y[3] * t38 + 2.0 * t257 - y[5] * t36);
+        let t265 = y[3] * d.c6 * t33;
+        let t266 = y[5] * t20;
+        let t267 = -2.0 * t266;
+        let t268 = d.c68
+            - (t265 + (y[3] * t40 + (s4 * (y[3] * d.c2) + (s4 * (y[3] * d.c5) + t267))))
+            + t194 * t264;
+        let t269 = t199
+            * (t195 * t264 - (t265 + (t260 - t266) - y[3] * t36) - t198 * t268);
+        let t270 = t197 * t268 - t198 * t269;
+        let t271 = y[4] * t43 + (y[3] * t42 + (2.0 * t259 + t258));
+        let t272 = y[4] * t20;
+        let t273 = t194 * t271 - (y[3] * t43 + (t265 + (t267 + -2.0 * t272)));
+        let t274 = t199
+            * (d.c69 - (y[3] * t41 + (t265 + (s8 * (t1 * d.c8) - t272))) + t195 * t271
+                - t198 * t273);
+        let t275 = t197 * t273 - t198 * t274;
+        let t276 = t57 * (if ph[0].active { t201 } else { 0.0 });
+        let t277 = if ph[0].active { t276 } else { 0.0 };
+        let t278 = t194 * t277;
+        let t279 = t199 * (t198 * t278 - t195 * t277);
+        let t280 = -(t197 * t278) - t198 * t279;
+        let t281 = if t63 {
             0.0
         } else {
-            p.se_mmax_nm * (se_activation * (-2.0 * (t63 * (t62 * d.c70)) + d.c71))
+            p.se_mmax_nm
+                * (se_activation
+                    * ((if ph[0].active { -2.0 * (t61 * (t60 * d.c70)) } else { 0.0 })
+                        + d.c71))
         };
-        let t276 = p.se_mvsh * (p.se_mvvm_rad_s * (p.mver * (t275 / p.se_mmax_nm)));
-        let t277 = if t66 { 0.0 } else { t203 };
-        let t278 = p.mvshl * t276;
-        let t279 = t203 - t275;
-        let t280 = d.c22 * (d.c21 * t275);
-        let t281 = t196 * t206;
-        let t282 = t201 * (t197 * t206 - t200 * t281);
-        let t283 = t199 * t281 - t200 * t282;
-        let t284 = if t88 {
+        let t282 = p.se_mvsh * (p.se_mvvm_rad_s * (p.mver * (t281 / p.se_mmax_nm)));
+        let t283 = if t64 { 0.0 } else { t276 };
+        let t284 = p.mvshl * t282;
+        let t285 = t276 - t281;
+        let t286 = d.c22 * (d.c21 * t281);
+        let t287 = t194 * t204;
+        let t288 = t199 * (t195 * t204 - t198 * t287);
+        let t289 = t197 * t287 - t198 * t288;
+        let t290 = if t86 {
             0.0
         } else {
-            p.sf_mmax_nm * (sf_activation * (-2.0 * (t86 * (t85 * d.c72)) + d.c73))
+            p.sf_mmax_nm
+                * (sf_activation
+                    * ((if ph[1].active { -2.0 * (t84 * (t83 * d.c72)) } else { 0.0 })
+                        + d.c73))
         };
-        let t285 = p.sf_mvsh * (p.sf_mvvm_rad_s * (p.mver * (t284 / p.sf_mmax_nm)));
-        let t286 = p.mvshl * t285;
-        let t287 = t205 - t284;
-        let t288 = d.c22 * (d.c31 * t284);
-        let t289 = if ph[2].active { t221 } else { 0.0 };
-        let t290 = t201 * (t200 * t289);
-        let t291 = t199 * t289 + t200 * t290;
-        let t292 = if t110 {
+        let t291 = p.sf_mvsh * (p.sf_mvvm_rad_s * (p.mver * (t290 / p.sf_mmax_nm)));
+        let t292 = p.mvshl * t291;
+        let t293 = t203 - t290;
+        let t294 = d.c22 * (d.c31 * t290);
+        let t295 = t102 * (if ph[2].active { t221 } else { 0.0 });
+        let t296 = if ph[2].active { t295 } else { 0.0 };
+        let t297 = t199 * (t198 * t296);
+        let t298 = t197 * t296 + t198 * t297;
+        let t299 = if t108 {
             0.0
         } else {
-            p.ee_mmax_nm * (ee_activation * (-2.0 * (t108 * (t107 * d.c74)) + d.c75))
+            p.ee_mmax_nm
+                * (ee_activation
+                    * ((if ph[2].active { -2.0 * (t106 * (t105 * d.c74)) } else { 0.0 })
+                        + d.c75))
         };
-        let t293 = p.ee_mvsh * (p.ee_mvvm_rad_s * (p.mver * (t292 / p.ee_mmax_nm)));
-        let t294 = if t111 { 0.0 } else { t221 };
-        let t295 = p.mvshl * t293;
-        let t296 = t221 - t292;
-        let t297 = d.c22 * (d.c39 * t292);
-        let t298 = t201 * (t200 * t224);
-        let t299 = -(t199 * t224) - t200 * t298;
-        let t300 = if t133 {
+        let t300 = p.ee_mvsh * (p.ee_mvvm_rad_s * (p.mver * (t299 / p.ee_mmax_nm)));
+        let t301 = if t109 { 0.0 } else { t295 };
+        let t302 = p.mvshl * t300;
+        let t303 = t295 - t299;
+        let t304 = d.c22 * (d.c39 * t299);
+        let t305 = t199 * (t198 * t224);
+        let t306 = -(t197 * t224) - t198 * t305;
+        let t307 = if t131 {
             0.0
         } else {
-            p.ef_mmax_nm * (ef_activation * (-2.0 * (t131 * (t130 * d.c76)) + d.c77))
+            p.ef_mmax_nm
+                * (ef_activation
+                    * ((if ph[3].active { -2.0 * (t129 * (t128 * d.c76)) } else { 0.0 })
+                        + d.c77))
         };
-        let t301 = p.ef_mvsh * (p.ef_mvvm_rad_s * (p.mver * (t300 / p.ef_mmax_nm)));
-        let t302 = p.mvshl * t301;
-        let t303 = t223 - t300;
-        let t304 = d.c22 * (d.c46 * t300);
-        let t305 = t201 * (if ph[4].active { t238 } else { 0.0 });
-        let t306 = t200 * t305;
-        let t307 = if t155 {
+        let t308 = p.ef_mvsh * (p.ef_mvvm_rad_s * (p.mver * (t307 / p.ef_mmax_nm)));
+        let t309 = p.mvshl * t308;
+        let t310 = t223 - t307;
+        let t311 = d.c22 * (d.c46 * t307);
+        let t312 = t147 * (if ph[4].active { t241 } else { 0.0 });
+        let t313 = t199 * (if ph[4].active { t312 } else { 0.0 });
+        let t314 = t198 * t313;
+        let t315 = if t153 {
             0.0
         } else {
-            p.wf_mmax_nm * (wf_activation * (-2.0 * (t153 * (t152 * d.c78)) + d.c79))
+            p.wf_mmax_nm
+                * (wf_activation
+                    * ((if ph[4].active { -2.0 * (t151 * (t150 * d.c78)) } else { 0.0 })
+                        + d.c79))
         };
-        let t308 = p.wf_mvsh * (p.wf_mvvm_rad_s * (p.mver * (t307 / p.wf_mmax_nm)));
-        let t309 = if t156 { 0.0 } else { t238 };
-        let t310 = p.mvshl * t308;
-        let t311 = t238 - t307;
-        let t312 = d.c22 * (d.c54 * t307);
-        let t313 = t201 * t241;
-        let t314 = t200 * t313;
-        let t315 = if t178 {
+        let t316 = p.wf_mvsh * (p.wf_mvvm_rad_s * (p.mver * (t315 / p.wf_mmax_nm)));
+        let t317 = if t154 { 0.0 } else { t312 };
+        let t318 = p.mvshl * t316;
+        let t319 = t312 - t315;
+        let t320 = d.c22 * (d.c54 * t315);
+        let t321 = t199 * t244;
+        let t322 = t198 * t321;
+        let t323 = if t176 {
             0.0
         } else {
-            p.we_mmax_nm * (we_activation * (-2.0 * (t176 * (t175 * d.c80)) + d.c81))
+            p.we_mmax_nm
+                * (we_activation
+                    * ((if ph[5].active { -2.0 * (t174 * (t173 * d.c80)) } else { 0.0 })
+                        + d.c81))
         };
-        let t316 = p.we_mvsh * (p.we_mvvm_rad_s * (p.mver * (t315 / p.we_mmax_nm)));
-        let t317 = p.mvshl * t316;
-        let t318 = t240 - t315;
-        let t319 = d.c22 * (d.c61 * t315);
-        jac[3] = t195 * t209 - t196 * t213 - t197 * t212;
+        let t324 = p.we_mvsh * (p.we_mvvm_rad_s * (p.mver * (t323 / p.we_mmax_nm)));
+        let t325 = p.mvshl * t324;
+        let t326 = t243 - t323;
+        let t327 = d.c22 * (d.c61 * t323);
+        jac[3] = t193 * t209 - t194 * t213 - t195 * t212;
         jac[4] = t213;
         jac[5] = t212;
         jac[6] = if ph[0].active {
-            if t79 {
-                -(se_bh * t214) / t69 - t70 * (t214 / t69)
+            if t77 {
+                -(se_bh * t214) / t67 - t68 * (t214 / t67)
             } else {
-                if t78 {
-                    -(t71 * (t204 / t73 - t74 * (t203 / t73)))
+                if t76 {
+                    -(t69 * (t202 / t71 - t72 * (-t202 / t71)))
                 } else {
-                    -(t71 * (t204 / t76))
+                    -(t69 * (t202 / t74))
                 }
             }
         } else {
             0.0
         };
         jac[7] = if ph[1].active {
-            if t102 {
-                -(sf_bh * t215) / t92 - t93 * (t215 / t92)
+            if t100 {
+                -(sf_bh * t215) / t90 - t91 * (t215 / t90)
             } else {
-                if t101 {
-                    -(t94 * (t205 / t96 - t97 * (-t205 / t96)))
+                if t99 {
+                    -(t92 * (t203 / t94 - t95 * (-t203 / t94)))
                 } else {
-                    -(t94 * (t205 / t99))
+                    -(t92 * (t203 / t97))
                 }
             }
         } else {
             0.0
         };
-        jac[15] = t195 * t228 - t196 * t231 - t197 * t230;
-        jac[16] = t231;
-        jac[17] = t230;
+        jac[15] = t193 * t231 - t194 * t234 - t195 * t233;
+        jac[16] = t234;
+        jac[17] = t233;
         jac[20] = if ph[2].active {
-            if t124 {
-                -(ee_bh * t232) / t114 - t115 * (t232 / t114)
+            if t122 {
+                -(ee_bh * t235) / t112 - t113 * (t235 / t112)
             } else {
-                if t123 {
-                    -(t116 * (t222 / t118 - t119 * (t221 / t118)))
+                if t121 {
+                    -(t114 * (t222 / t116 - t117 * (-t222 / t116)))
                 } else {
-                    -(t116 * (t222 / t121))
+                    -(t114 * (t222 / t119))
                 }
             }
         } else {
             0.0
         };
         jac[21] = if ph[3].active {
-            if t147 {
-                -(ef_bh * t233) / t137 - t138 * (t233 / t137)
+            if t145 {
+                -(ef_bh * t236) / t135 - t136 * (t236 / t135)
             } else {
-                if t146 {
-                    -(t139 * (t223 / t141 - t142 * (-t223 / t141)))
+                if t144 {
+                    -(t137 * (t223 / t139 - t140 * (-t223 / t139)))
                 } else {
-                    -(t139 * (t223 / t144))
+                    -(t137 * (t223 / t142))
                 }
             }
         } else {
             0.0
         };
-        jac[27] = t195 * t242 - t196 * t246 - t197 * t245;
-        jac[28] = t246;
-        jac[29] = t245;
+        jac[27] = t193 * t247 - t194 * t251 - t195 * t250;
+        jac[28] = t251;
+        jac[29] = t250;
         jac[34] = if ph[4].active {
-            if t169 {
-                -(wf_bh * t247) / t159 - t160 * (t247 / t159)
+            if t167 {
+                -(wf_bh * t252) / t157 - t158 * (t252 / t157)
             } else {
-                if t168 {
-                    -(t161 * (t239 / t163 - t164 * (t238 / t163)))
+                if t166 {
+                    -(t159 * (t242 / t161 - t162 * (-t242 / t161)))
                 } else {
-                    -(t161 * (t239 / t166))
+                    -(t159 * (t242 / t164))
                 }
             }
         } else {
             0.0
         };
         jac[35] = if ph[5].active {
-            if t192 {
-                -(we_bh * t248) / t182 - t183 * (t248 / t182)
+            if t190 {
+                -(we_bh * t253) / t180 - t181 * (t253 / t180)
             } else {
-                if t191 {
-                    -(t184 * (t240 / t186 - t187 * (-t240 / t186)))
+                if t189 {
+                    -(t182 * (t243 / t184 - t185 * (-t243 / t184)))
                 } else {
-                    -(t184 * (t240 / t189))
+                    -(t182 * (t243 / t187))
                 }
             }
         } else {
             0.0
         };
         jac[36] = 1.0;
-        jac[39] = t195 * t249 - t196 * t258 - t197 * t257;
-        jac[40] = t258;
-        jac[41] = t257;
+        jac[39] = t193 * t254 - t194 * t263 - t195 * t262;
+        jac[40] = t263;
+        jac[41] = t262;
         jac[42] = if ph[0].active { 0.0 } else { 1.0 };
         jac[43] = if ph[1].active { 0.0 } else { -1.0 };
         jac[49] = 1.0;
-        jac[51] = -(t195 * t259) - t196 * t265 - t197 * t264;
-        jac[52] = t265;
-        jac[53] = t264;
+        jac[51] = -(t193 * t264) - t194 * t270 - t195 * t269;
+        jac[52] = t270;
+        jac[53] = t269;
         jac[56] = if ph[2].active { 0.0 } else { 1.0 };
         jac[57] = if ph[3].active { 0.0 } else { -1.0 };
         jac[62] = 1.0;
-        jac[63] = -(t195 * t266) - t196 * t270 - t197 * t269;
-        jac[64] = t270;
-        jac[65] = t269;
+        jac[63] = -(t193 * t271) - t194 * t275 - t195 * t274;
+        jac[64] = t275;
+        jac[65] = t274;
         jac[70] = if ph[4].active { 0.0 } else { 1.0 };
         jac[71] = if ph[5].active { 0.0 } else { -1.0 };
-        jac[75] = t195 * t271 - t196 * t274 - t197 * t273;
-        jac[76] = t274;
-        jac[77] = t273;
+        jac[75] = t193 * t277 - t194 * t280 - t195 * t279;
+        jac[76] = t280;
+        jac[77] = t279;
         jac[78] = if ph[0].active {
-            if t79 {
-                (t68 * t276 + se_bh * (t275 - t277)) / t69
-                    - t70 * ((t277 + p.se_mvsh * t275) / t69)
+            if t77 {
+                (t66 * t282 + se_bh * (t281 - t283)) / t67
+                    - t68 * ((t283 + p.se_mvsh * t281) / t67)
             } else {
-                if t78 {
-                    -(t74 * t278 + t71 * (t279 / t73 - t74 * ((t280 - t279) / t73)))
+                if t76 {
+                    -(t72 * t284 + t69 * (t285 / t71 - t72 * ((t286 - t285) / t71)))
                 } else {
-                    -((d.c23 + t77) * t278
-                        + t71
-                            * ((t279 - p.lengthening_pole_fraction * t280) / t76
-                                - t77 * (d.c24 * t280 / t76)))
+                    -((d.c23 + t75) * t284
+                        + t69
+                            * ((t285 - p.lengthening_pole_fraction * t286) / t74
+                                - t75 * (d.c24 * t286 / t74)))
                 }
             }
         } else {
             0.0
         };
-        jac[87] = -(t195 * t206) - t196 * t283 - t197 * t282;
-        jac[88] = t283;
-        jac[89] = t282;
+        jac[87] = -(t193 * t204) - t194 * t289 - t195 * t288;
+        jac[88] = t289;
+        jac[89] = t288;
         jac[91] = if ph[1].active {
-            if t102 {
-                (t91 * t285 + sf_bh * (t284 - t215)) / t92
-                    - t93 * ((t215 + p.sf_mvsh * t284) / t92)
+            if t100 {
+                (t89 * t291 + sf_bh * (t290 - t215)) / t90
+                    - t91 * ((t215 + p.sf_mvsh * t290) / t90)
             } else {
-                if t101 {
-                    -(t97 * t286 + t94 * (t287 / t96 - t97 * ((t288 - t287) / t96)))
+                if t99 {
+                    -(t95 * t292 + t92 * (t293 / t94 - t95 * ((t294 - t293) / t94)))
                 } else {
-                    -((d.c23 + t100) * t286
-                        + t94
-                            * ((t287 - p.lengthening_pole_fraction * t288) / t99
-                                - t100 * (d.c24 * t288 / t99)))
+                    -((d.c23 + t98) * t292
+                        + t92
+                            * ((t293 - p.lengthening_pole_fraction * t294) / t97
+                                - t98 * (d.c24 * t294 / t97)))
                 }
             }
         } else {
             0.0
         };
-        jac[99] = t197 * t290 - t196 * t291;
-        jac[100] = t291;
-        jac[101] = -t290;
+        jac[99] = t195 * t297 - t194 * t298;
+        jac[100] = t298;
+        jac[101] = -t297;
         jac[104] = if ph[2].active {
-            if t124 {
-                (t113 * t293 + ee_bh * (t292 - t294)) / t114
-                    - t115 * ((t294 + p.ee_mvsh * t292) / t114)
+            if t122 {
+                (t111 * t300 + ee_bh * (t299 - t301)) / t112
+                    - t113 * ((t301 + p.ee_mvsh * t299) / t112)
             } else {
-                if t123 {
-                    -(t119 * t295 + t116 * (t296 / t118 - t119 * ((t297 - t296) / t118)))
+                if t121 {
+                    -(t117 * t302 + t114 * (t303 / t116 - t117 * ((t304 - t303) / t116)))
                 } else {
-                    -((d.c23 + t122) * t295
-                        + t116
-                            * ((t296 - p.lengthening_pole_fraction * t297) / t121
-                                - t122 * (d.c24 * t297 / t121)))
+                    -((d.c23 + t120) * t302
+                        + t114
+                            * ((t303 - p.lengthening_pole_fraction * t304) / t119
+                                - t120 * (d.c24 * t304 / t119)))
                 }
             }
         } else {
             0.0
         };
-        jac[111] = -(t196 * t299) - t197 * t298;
-        jac[112] = t299;
-        jac[113] = t298;
+        jac[111] = -(t194 * t306) - t195 * t305;
+        jac[112] = t306;
+        jac[113] = t305;
         jac[117] = if ph[3].active {
-            if t147 {
-                (t136 * t301 + ef_bh * (t300 - t233)) / t137
-                    - t138 * ((t233 + p.ef_mvsh * t300) / t137)
+            if t145 {
+                (t134 * t308 + ef_bh * (t307 - t236)) / t135
+                    - t136 * ((t236 + p.ef_mvsh * t307) / t135)
             } else {
-                if t146 {
-                    -(t142 * t302 + t139 * (t303 / t141 - t142 * ((t304 - t303) / t141)))
+                if t144 {
+                    -(t140 * t309 + t137 * (t310 / t139 - t140 * ((t311 - t310) / t139)))
                 } else {
-                    -((d.c23 + t145) * t302
-                        + t139
-                            * ((t303 - p.lengthening_pole_fraction * t304) / t144
-                                - t145 * (d.c24 * t304 / t144)))
+                    -((d.c23 + t143) * t309
+                        + t137
+                            * ((t310 - p.lengthening_pole_fraction * t311) / t142
+                                - t143 * (d.c24 * t311 / t142)))
                 }
             }
         } else {
             0.0
         };
-        jac[123] = t196 * t306 - t197 * t305;
-        jac[124] = -t306;
-        jac[125] = t305;
+        jac[123] = t194 * t314 - t195 * t313;
+        jac[124] = -t314;
+        jac[125] = t313;
         jac[130] = if ph[4].active {
-            if t169 {
-                (t158 * t308 + wf_bh * (t307 - t309)) / t159
-                    - t160 * ((t309 + p.wf_mvsh * t307) / t159)
+            if t167 {
+                (t156 * t316 + wf_bh * (t315 - t317)) / t157
+                    - t158 * ((t317 + p.wf_mvsh * t315) / t157)
             } else {
-                if t168 {
-                    -(t164 * t310 + t161 * (t311 / t163 - t164 * ((t312 - t311) / t163)))
+                if t166 {
+                    -(t162 * t318 + t159 * (t319 / t161 - t162 * ((t320 - t319) / t161)))
                 } else {
-                    -((d.c23 + t167) * t310
-                        + t161
-                            * ((t311 - p.lengthening_pole_fraction * t312) / t166
-                                - t167 * (d.c24 * t312 / t166)))
+                    -((d.c23 + t165) * t318
+                        + t159
+                            * ((t319 - p.lengthening_pole_fraction * t320) / t164
+                                - t165 * (d.c24 * t320 / t164)))
                 }
             }
         } else {
             0.0
         };
-        jac[135] = t197 * t313 - t196 * t314;
-        jac[136] = t314;
-        jac[137] = -t313;
+        jac[135] = t195 * t321 - t194 * t322;
+        jac[136] = t322;
+        jac[137] = -t321;
         jac[143] = if ph[5].active {
-            if t192 {
-                (t181 * t316 + we_bh * (t315 - t248)) / t182
-                    - t183 * ((t248 + p.we_mvsh * t315) / t182)
+            if t190 {
+                (t179 * t324 + we_bh * (t323 - t253)) / t180
+                    - t181 * ((t253 + p.we_mvsh * t323) / t180)
             } else {
-                if t191 {
-                    -(t187 * t317 + t184 * (t318 / t186 - t187 * ((t319 - t318) / t186)))
+                if t189 {
+                    -(t185 * t325 + t182 * (t326 / t184 - t185 * ((t327 - t326) / t184)))
                 } else {
-                    -((d.c23 + t190) * t317
-                        + t184
-                            * ((t318 - p.lengthening_pole_fraction * t319) / t189
-                                - t190 * (d.c24 * t319 / t189)))
+                    -((d.c23 + t188) * t325
+                        + t182
+                            * ((t326 - p.lengthening_pole_fraction * t327) / t187
+                                - t188 * (d.c24 * t327 / t187)))
                 }
             }
         } else {
@@ -1711,245 +1847,320 @@ impl Arm {
     ) {
         let (p, d) = (&self.p, &self.d);
         *dfdt = [0.0; DIM];
-        let t1 = y[1].cos();
-        let t2 = d.c8 * y[2].cos();
-        let t3 = 2.0 * t2;
-        let t4 = d.c6 * (y[1] + y[2]).cos();
-        let t5 = t1 * d.c5;
-        let t6 = d.c2 * t1;
-        let mass_00 = 2.0 * t6 + (2.0 * t5 + (2.0 * t4 + (t3 + d.c13)));
-        let mass_11 = t3 + d.c14;
-        let mass_01 = t6 + (t5 + (t4 + mass_11));
-        let mass_12 = t2 + d.mass_22;
-        let mass_02 = t4 + mass_12;
-        let t7 = -t;
-        let t8 = ((ph[0].t0_s + t7) / ph[0].tau_s).exp();
-        let se_activation = ph[0].base + ph[0].amp * t8;
+        let (s1, c1) = y[1].sin_cos();
+        let (s2, c2) = y[2].sin_cos();
+        let t3 = d.c8 * c2;
+        let t4 = 2.0 * t3;
+        let t5 = c1 * d.c5;
+        let t6 = d.c2 * c1;
+        let mass_11 = t4 + d.c14;
+        let mass_12 = t3 + d.mass_22;
+        let t7 = d.c6 * (c1 * c2 - s2 * s1);
+        let mass_00 = 2.0 * t7 + (2.0 * t6 + (2.0 * t5 + (t4 + d.c13)));
+        let mass_01 = t7 + (t6 + (t5 + mass_11));
+        let mass_02 = mass_12 + t7;
+        let t8 = -t;
+        let t9 = ((ph[0].t0_s + t8) / ph[0].tau_s).exp();
+        let se_activation = if ph[0].active { ph[0].base + ph[0].amp * t9 } else { 0.0 };
         let se_sec_stretch = y[6] - y[0];
-        let t9 = -1.0 + (se_sec_stretch * d.se_k2sec).exp();
-        let se_sec_torque_active = se_activation * d.se_k1sec * t9;
-        let t10 = p.shoulder_flexion_sign * (y[6] + d.c18) + d.c19;
-        let t11 = (-(t10 / p.se_mxsh_rad).powi(2)).exp() + p.se_mxsl_per_rad * t10;
-        let t12 = p.se_mmax_nm * (se_activation * t11);
-        let t13 = t12 < d.c20;
-        let se_isometric_torque = if t13 { d.c20 } else { t12 };
+        let t10 = -1.0
+            + (if ph[0].active { (se_sec_stretch * d.se_k2sec).exp() } else { 1.0 });
+        let se_sec_torque_active = se_activation * d.se_k1sec * t10;
+        let t11 = p.shoulder_flexion_sign * (y[6] + d.c18) + d.c19;
+        let t12 = (if ph[0].active {
+            (-(t11 / p.se_mxsh_rad).powi(2)).exp()
+        } else {
+            0.0
+        }) + p.se_mxsl_per_rad * t11;
+        let t13 = p.se_mmax_nm * (se_activation * t12);
+        let t14 = t13 < d.c20;
+        let se_isometric_torque = if t14 { d.c20 } else { t13 };
         let se_bh = p.se_mvsh
             * (p.se_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
-        let t14 = se_sec_torque_active < 0.0;
-        let t15 = if t14 { 0.0 } else { se_sec_torque_active };
-        let t16 = se_isometric_torque - t15;
-        let t17 = t15 + p.se_mvsh * se_isometric_torque;
-        let t18 = p.mvshl * se_bh;
-        let t19 = se_sec_torque_active - se_isometric_torque;
+        let t15 = se_sec_torque_active < 0.0;
+        let t16 = if t15 { 0.0 } else { se_sec_torque_active };
+        let t17 = se_isometric_torque - t16;
+        let t18 = t16 + p.se_mvsh * se_isometric_torque;
+        let t19 = p.mvshl * se_bh;
+        let t20 = se_sec_torque_active - se_isometric_torque;
         let se_lengthening_pole = d.c22 * (se_isometric_torque * d.c21);
-        let t20 = se_lengthening_pole - t19;
-        let t21 = t19 / t20;
-        let t22 = p.lengthening_pole_fraction * se_lengthening_pole;
-        let t23 = se_lengthening_pole * d.c24;
-        let t24 = (t19 - t22) / t23;
-        let t25 = ((ph[1].t0_s + t7) / ph[1].tau_s).exp();
-        let sf_activation = ph[1].base + ph[1].amp * t25;
+        let t21 = se_lengthening_pole - t20;
+        let t22 = t20 / t21;
+        let t23 = p.lengthening_pole_fraction * se_lengthening_pole;
+        let t24 = se_lengthening_pole * d.c24;
+        let t25 = (t20 - t23) / t24;
+        let t26 = ((ph[1].t0_s + t8) / ph[1].tau_s).exp();
+        let sf_activation = if ph[1].active {
+            ph[1].base + ph[1].amp * t26
+        } else {
+            0.0
+        };
         let sf_sec_stretch = y[0] + y[7];
-        let t26 = -1.0 + (sf_sec_stretch * d.sf_k2sec).exp();
-        let sf_sec_torque_active = sf_activation * d.sf_k1sec * t26;
-        let t27 = p.shoulder_flexion_sign * (d.c18 - y[7]) + d.c29;
-        let t28 = (-(t27 / p.sf_mxsh_rad).powi(2)).exp() + p.sf_mxsl_per_rad * t27;
-        let t29 = p.sf_mmax_nm * (sf_activation * t28);
-        let t30 = t29 < d.c30;
-        let sf_isometric_torque = if t30 { d.c30 } else { t29 };
+        let t27 = -1.0
+            + (if ph[1].active { (sf_sec_stretch * d.sf_k2sec).exp() } else { 1.0 });
+        let sf_sec_torque_active = sf_activation * d.sf_k1sec * t27;
+        let t28 = p.shoulder_flexion_sign * (d.c18 - y[7]) + d.c29;
+        let t29 = (if ph[1].active {
+            (-(t28 / p.sf_mxsh_rad).powi(2)).exp()
+        } else {
+            0.0
+        }) + p.sf_mxsl_per_rad * t28;
+        let t30 = p.sf_mmax_nm * (sf_activation * t29);
+        let t31 = t30 < d.c30;
+        let sf_isometric_torque = if t31 { d.c30 } else { t30 };
         let sf_bh = p.sf_mvsh
             * (p.sf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
-        let t31 = sf_sec_torque_active < 0.0;
-        let t32 = if t31 { 0.0 } else { sf_sec_torque_active };
-        let t33 = sf_isometric_torque - t32;
-        let t34 = t32 + p.sf_mvsh * sf_isometric_torque;
-        let t35 = p.mvshl * sf_bh;
-        let t36 = sf_sec_torque_active - sf_isometric_torque;
+        let t32 = sf_sec_torque_active < 0.0;
+        let t33 = if t32 { 0.0 } else { sf_sec_torque_active };
+        let t34 = sf_isometric_torque - t33;
+        let t35 = t33 + p.sf_mvsh * sf_isometric_torque;
+        let t36 = p.mvshl * sf_bh;
+        let t37 = sf_sec_torque_active - sf_isometric_torque;
         let sf_lengthening_pole = d.c22 * (sf_isometric_torque * d.c31);
-        let t37 = sf_lengthening_pole - t36;
-        let t38 = t36 / t37;
-        let t39 = p.lengthening_pole_fraction * sf_lengthening_pole;
-        let t40 = d.c24 * sf_lengthening_pole;
-        let t41 = (t36 - t39) / t40;
-        let t42 = ((ph[2].t0_s + t7) / ph[2].tau_s).exp();
-        let ee_activation = ph[2].base + ph[2].amp * t42;
+        let t38 = sf_lengthening_pole - t37;
+        let t39 = t37 / t38;
+        let t40 = p.lengthening_pole_fraction * sf_lengthening_pole;
+        let t41 = d.c24 * sf_lengthening_pole;
+        let t42 = (t37 - t40) / t41;
+        let t43 = ((ph[2].t0_s + t8) / ph[2].tau_s).exp();
+        let ee_activation = if ph[2].active {
+            ph[2].base + ph[2].amp * t43
+        } else {
+            0.0
+        };
         let ee_sec_stretch = y[8] - y[1];
-        let t43 = -1.0 + (ee_sec_stretch * d.ee_k2sec).exp();
-        let ee_sec_torque_active = ee_activation * d.ee_k1sec * t43;
-        let t44 = p.elbow_flexion_sign * (y[8] + d.c36) + d.c37;
-        let t45 = (-(t44 / p.ee_mxsh_rad).powi(2)).exp() + p.ee_mxsl_per_rad * t44;
-        let t46 = p.ee_mmax_nm * (ee_activation * t45);
-        let t47 = t46 < d.c38;
-        let ee_isometric_torque = if t47 { d.c38 } else { t46 };
+        let t44 = -1.0
+            + (if ph[2].active { (ee_sec_stretch * d.ee_k2sec).exp() } else { 1.0 });
+        let ee_sec_torque_active = ee_activation * d.ee_k1sec * t44;
+        let t45 = p.elbow_flexion_sign * (y[8] + d.c36) + d.c37;
+        let t46 = (if ph[2].active {
+            (-(t45 / p.ee_mxsh_rad).powi(2)).exp()
+        } else {
+            0.0
+        }) + p.ee_mxsl_per_rad * t45;
+        let t47 = p.ee_mmax_nm * (ee_activation * t46);
+        let t48 = t47 < d.c38;
+        let ee_isometric_torque = if t48 { d.c38 } else { t47 };
         let ee_bh = p.ee_mvsh
             * (p.ee_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
-        let t48 = ee_sec_torque_active < 0.0;
-        let t49 = if t48 { 0.0 } else { ee_sec_torque_active };
-        let t50 = ee_isometric_torque - t49;
-        let t51 = t49 + p.ee_mvsh * ee_isometric_torque;
-        let t52 = p.mvshl * ee_bh;
-        let t53 = ee_sec_torque_active - ee_isometric_torque;
+        let t49 = ee_sec_torque_active < 0.0;
+        let t50 = if t49 { 0.0 } else { ee_sec_torque_active };
+        let t51 = ee_isometric_torque - t50;
+        let t52 = t50 + p.ee_mvsh * ee_isometric_torque;
+        let t53 = p.mvshl * ee_bh;
+        let t54 = ee_sec_torque_active - ee_isometric_torque;
         let ee_lengthening_pole = d.c22 * (ee_isometric_torque * d.c39);
-        let t54 = ee_lengthening_pole - t53;
-        let t55 = t53 / t54;
-        let t56 = p.lengthening_pole_fraction * ee_lengthening_pole;
-        let t57 = d.c24 * ee_lengthening_pole;
-        let t58 = (t53 - t56) / t57;
-        let t59 = ((ph[3].t0_s + t7) / ph[3].tau_s).exp();
-        let ef_activation = ph[3].base + ph[3].amp * t59;
+        let t55 = ee_lengthening_pole - t54;
+        let t56 = t54 / t55;
+        let t57 = p.lengthening_pole_fraction * ee_lengthening_pole;
+        let t58 = d.c24 * ee_lengthening_pole;
+        let t59 = (t54 - t57) / t58;
+        let t60 = ((ph[3].t0_s + t8) / ph[3].tau_s).exp();
+        let ef_activation = if ph[3].active {
+            ph[3].base + ph[3].amp * t60
+        } else {
+            0.0
+        };
         let ef_sec_stretch = y[1] + y[9];
-        let t60 = -1.0 + (ef_sec_stretch * d.ef_k2sec).exp();
-        let ef_sec_torque_active = ef_activation * d.ef_k1sec * t60;
-        let t61 = p.elbow_flexion_sign * (d.c36 - y[9]) + d.c44;
-        let t62 = (-(t61 / p.ef_mxsh_rad).powi(2)).exp() + p.ef_mxsl_per_rad * t61;
-        let t63 = p.ef_mmax_nm * (ef_activation * t62);
-        let t64 = t63 < d.c45;
-        let ef_isometric_torque = if t64 { d.c45 } else { t63 };
+        let t61 = -1.0
+            + (if ph[3].active { (ef_sec_stretch * d.ef_k2sec).exp() } else { 1.0 });
+        let ef_sec_torque_active = ef_activation * d.ef_k1sec * t61;
+        let t62 = p.elbow_flexion_sign * (d.c36 - y[9]) + d.c44;
+        let t63 = (if ph[3].active {
+            (-(t62 / p.ef_mxsh_rad).powi(2)).exp()
+        } else {
+            0.0
+        }) + p.ef_mxsl_per_rad * t62;
+        let t64 = p.ef_mmax_nm * (ef_activation * t63);
+        let t65 = t64 < d.c45;
+        let ef_isometric_torque = if t65 { d.c45 } else { t64 };
         let ef_bh = p.ef_mvsh
             * (p.ef_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
-        let t65 = ef_sec_torque_active < 0.0;
-        let t66 = if t65 { 0.0 } else { ef_sec_torque_active };
-        let t67 = ef_isometric_torque - t66;
-        let t68 = t66 + p.ef_mvsh * ef_isometric_torque;
-        let t69 = p.mvshl * ef_bh;
-        let t70 = ef_sec_torque_active - ef_isometric_torque;
+        let t66 = ef_sec_torque_active < 0.0;
+        let t67 = if t66 { 0.0 } else { ef_sec_torque_active };
+        let t68 = ef_isometric_torque - t67;
+        let t69 = t67 + p.ef_mvsh * ef_isometric_torque;
+        let t70 = p.mvshl * ef_bh;
+        let t71 = ef_sec_torque_active - ef_isometric_torque;
         let ef_lengthening_pole = d.c22 * (ef_isometric_torque * d.c46);
-        let t71 = ef_lengthening_pole - t70;
-        let t72 = t70 / t71;
-        let t73 = p.lengthening_pole_fraction * ef_lengthening_pole;
-        let t74 = d.c24 * ef_lengthening_pole;
-        let t75 = (t70 - t73) / t74;
-        let t76 = ((ph[4].t0_s + t7) / ph[4].tau_s).exp();
-        let wf_activation = ph[4].base + ph[4].amp * t76;
+        let t72 = ef_lengthening_pole - t71;
+        let t73 = t71 / t72;
+        let t74 = p.lengthening_pole_fraction * ef_lengthening_pole;
+        let t75 = d.c24 * ef_lengthening_pole;
+        let t76 = (t71 - t74) / t75;
+        let t77 = ((ph[4].t0_s + t8) / ph[4].tau_s).exp();
+        let wf_activation = if ph[4].active {
+            ph[4].base + ph[4].amp * t77
+        } else {
+            0.0
+        };
         let wf_sec_stretch = y[10] - y[2];
-        let t77 = -1.0 + (wf_sec_stretch * d.wf_k2sec).exp();
-        let wf_sec_torque_active = wf_activation * d.wf_k1sec * t77;
-        let t78 = p.wrist_flexion_sign * (y[10] + d.c51) + d.c52;
-        let t79 = (-(t78 / p.wf_mxsh_rad).powi(2)).exp() + p.wf_mxsl_per_rad * t78;
-        let t80 = p.wf_mmax_nm * (wf_activation * t79);
-        let t81 = t80 < d.c53;
-        let wf_isometric_torque = if t81 { d.c53 } else { t80 };
+        let t78 = -1.0
+            + (if ph[4].active { (wf_sec_stretch * d.wf_k2sec).exp() } else { 1.0 });
+        let wf_sec_torque_active = wf_activation * d.wf_k1sec * t78;
+        let t79 = p.wrist_flexion_sign * (y[10] + d.c51) + d.c52;
+        let t80 = (if ph[4].active {
+            (-(t79 / p.wf_mxsh_rad).powi(2)).exp()
+        } else {
+            0.0
+        }) + p.wf_mxsl_per_rad * t79;
+        let t81 = p.wf_mmax_nm * (wf_activation * t80);
+        let t82 = t81 < d.c53;
+        let wf_isometric_torque = if t82 { d.c53 } else { t81 };
         let wf_bh = p.wf_mvsh
             * (p.wf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
-        let t82 = wf_sec_torque_active < 0.0;
-        let t83 = if t82 { 0.0 } else { wf_sec_torque_active };
-        let t84 = wf_isometric_torque - t83;
-        let t85 = t83 + p.wf_mvsh * wf_isometric_torque;
-        let t86 = p.mvshl * wf_bh;
-        let t87 = wf_sec_torque_active - wf_isometric_torque;
+        let t83 = wf_sec_torque_active < 0.0;
+        let t84 = if t83 { 0.0 } else { wf_sec_torque_active };
+        let t85 = wf_isometric_torque - t84;
+        let t86 = t84 + p.wf_mvsh * wf_isometric_torque;
+        let t87 = p.mvshl * wf_bh;
+        let t88 = wf_sec_torque_active - wf_isometric_torque;
         let wf_lengthening_pole = d.c22 * (wf_isometric_torque * d.c54);
-        let t88 = wf_lengthening_pole - t87;
-        let t89 = t87 / t88;
-        let t90 = p.lengthening_pole_fraction * wf_lengthening_pole;
-        let t91 = d.c24 * wf_lengthening_pole;
-        let t92 = (t87 - t90) / t91;
-        let t93 = ((ph[5].t0_s + t7) / ph[5].tau_s).exp();
-        let we_activation = ph[5].base + ph[5].amp * t93;
+        let t89 = wf_lengthening_pole - t88;
+        let t90 = t88 / t89;
+        let t91 = p.lengthening_pole_fraction * wf_lengthening_pole;
+        let t92 = d.c24 * wf_lengthening_pole;
+        let t93 = (t88 - t91) / t92;
+        let t94 = ((ph[5].t0_s + t8) / ph[5].tau_s).exp();
+        let we_activation = if ph[5].active {
+            ph[5].base + ph[5].amp * t94
+        } else {
+            0.0
+        };
         let we_sec_stretch = y[2] + y[11];
-        let t94 = -1.0 + (we_sec_stretch * d.we_k2sec).exp();
-        let we_sec_torque_active = we_activation * d.we_k1sec * t94;
-        let t95 = p.wrist_flexion_sign * (d.c51 - y[11]) + d.c59;
-        let t96 = (-(t95 / p.we_mxsh_rad).powi(2)).exp() + p.we_mxsl_per_rad * t95;
-        let t97 = p.we_mmax_nm * (we_activation * t96);
-        let t98 = t97 < d.c60;
-        let we_isometric_torque = if t98 { d.c60 } else { t97 };
+        let t95 = -1.0
+            + (if ph[5].active { (we_sec_stretch * d.we_k2sec).exp() } else { 1.0 });
+        let we_sec_torque_active = we_activation * d.we_k1sec * t95;
+        let t96 = p.wrist_flexion_sign * (d.c51 - y[11]) + d.c59;
+        let t97 = (if ph[5].active {
+            (-(t96 / p.we_mxsh_rad).powi(2)).exp()
+        } else {
+            0.0
+        }) + p.we_mxsl_per_rad * t96;
+        let t98 = p.we_mmax_nm * (we_activation * t97);
+        let t99 = t98 < d.c60;
+        let we_isometric_torque = if t99 { d.c60 } else { t98 };
         let we_bh = p.we_mvsh
             * (p.we_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
-        let t99 = we_sec_torque_active < 0.0;
-        let t100 = if t99 { 0.0 } else { we_sec_torque_active };
-        let t101 = we_isometric_torque - t100;
-        let t102 = t100 + p.we_mvsh * we_isometric_torque;
-        let t103 = p.mvshl * we_bh;
-        let t104 = we_sec_torque_active - we_isometric_torque;
+        let t100 = we_sec_torque_active < 0.0;
+        let t101 = if t100 { 0.0 } else { we_sec_torque_active };
+        let t102 = we_isometric_torque - t101;
+        let t103 = t101 + p.we_mvsh * we_isometric_torque;
+        let t104 = p.mvshl * we_bh;
+        let t105 = we_sec_torque_active - we_isometric_torque;
         let we_lengthening_pole = d.c22 * (we_isometric_torque * d.c61);
-        let t105 = we_lengthening_pole - t104;
-        let t106 = t104 / t105;
-        let t107 = p.lengthening_pole_fraction * we_lengthening_pole;
-        let t108 = d.c24 * we_lengthening_pole;
-        let t109 = (t104 - t107) / t108;
-        let t110 = 1.0 / mass_00;
-        let t111 = mass_01 * t110;
-        let t112 = mass_02 * t110;
-        let t113 = mass_11 - mass_00 * t111.powi(2);
-        let t114 = 1.0 / t113;
-        let t115 = t114 * (mass_12 - mass_00 * (t111 * t112));
-        let t116 = ph[0].amp * (t8 * (-1.0 / ph[0].tau_s));
-        let t117 = t9 * (d.se_k1sec * t116);
-        let t118 = ph[1].amp * (t25 * (-1.0 / ph[1].tau_s));
-        let t119 = t26 * (d.sf_k1sec * t118);
-        let t120 = (if ph[0].active { t117 } else { 0.0 })
-            - (if ph[1].active { t119 } else { 0.0 });
-        let t121 = ph[2].amp * (t42 * (-1.0 / ph[2].tau_s));
-        let t122 = t43 * (d.ee_k1sec * t121);
-        let t123 = ph[3].amp * (t59 * (-1.0 / ph[3].tau_s));
-        let t124 = t60 * (d.ef_k1sec * t123);
-        let t125 = ph[4].amp * (t76 * (-1.0 / ph[4].tau_s));
-        let t126 = t77 * (d.wf_k1sec * t125);
-        let t127 = ph[5].amp * (t93 * (-1.0 / ph[5].tau_s));
-        let t128 = t94 * (d.we_k1sec * t127);
-        let t129 = (if ph[2].active { t122 } else { 0.0 })
-            - (if ph[3].active { t124 } else { 0.0 }) - t111 * t120;
-        let t130 = 1.0 / (d.mass_22 - mass_00 * t112.powi(2) - t113 * t115.powi(2))
-            * ((if ph[4].active { t126 } else { 0.0 })
-                - (if ph[5].active { t128 } else { 0.0 }) - t112 * t120 - t115 * t129);
-        let t131 = t114 * t129 - t115 * t130;
-        let t132 = if t13 { 0.0 } else { p.se_mmax_nm * (t11 * t116) };
-        let t133 = p.se_mvsh * (p.se_mvvm_rad_s * (p.mver * (t132 / p.se_mmax_nm)));
-        let t134 = if t14 { 0.0 } else { t117 };
-        let t135 = p.mvshl * t133;
-        let t136 = t117 - t132;
-        let t137 = d.c22 * (d.c21 * t132);
-        let t138 = if t30 { 0.0 } else { p.sf_mmax_nm * (t28 * t118) };
-        let t139 = p.sf_mvsh * (p.sf_mvvm_rad_s * (p.mver * (t138 / p.sf_mmax_nm)));
-        let t140 = if t31 { 0.0 } else { t119 };
-        let t141 = p.mvshl * t139;
-        let t142 = t119 - t138;
-        let t143 = d.c22 * (d.c31 * t138);
-        let t144 = if t47 { 0.0 } else { p.ee_mmax_nm * (t45 * t121) };
-        let t145 = p.ee_mvsh * (p.ee_mvvm_rad_s * (p.mver * (t144 / p.ee_mmax_nm)));
-        let t146 = if t48 { 0.0 } else { t122 };
-        let t147 = p.mvshl * t145;
-        let t148 = t122 - t144;
-        let t149 = d.c22 * (d.c39 * t144);
-        let t150 = if t64 { 0.0 } else { p.ef_mmax_nm * (t62 * t123) };
-        let t151 = p.ef_mvsh * (p.ef_mvvm_rad_s * (p.mver * (t150 / p.ef_mmax_nm)));
-        let t152 = if t65 { 0.0 } else { t124 };
-        let t153 = p.mvshl * t151;
-        let t154 = t124 - t150;
-        let t155 = d.c22 * (d.c46 * t150);
-        let t156 = if t81 { 0.0 } else { p.wf_mmax_nm * (t79 * t125) };
-        let t157 = p.wf_mvsh * (p.wf_mvvm_rad_s * (p.mver * (t156 / p.wf_mmax_nm)));
-        let t158 = if t82 { 0.0 } else { t126 };
-        let t159 = p.mvshl * t157;
-        let t160 = t126 - t156;
-        let t161 = d.c22 * (d.c54 * t156);
-        let t162 = if t98 { 0.0 } else { p.we_mmax_nm * (t96 * t127) };
-        let t163 = p.we_mvsh * (p.we_mvvm_rad_s * (p.mver * (t162 / p.we_mmax_nm)));
-        let t164 = if t99 { 0.0 } else { t128 };
-        let t165 = p.mvshl * t163;
-        let t166 = t128 - t162;
-        let t167 = d.c22 * (d.c61 * t162);
-        dfdt[3] = t110 * t120 - t111 * t131 - t112 * t130;
-        dfdt[4] = t131;
-        dfdt[5] = t130;
+        let t106 = we_lengthening_pole - t105;
+        let t107 = t105 / t106;
+        let t108 = p.lengthening_pole_fraction * we_lengthening_pole;
+        let t109 = d.c24 * we_lengthening_pole;
+        let t110 = (t105 - t108) / t109;
+        let t111 = 1.0 / mass_00;
+        let t112 = mass_01 * t111;
+        let t113 = mass_02 * t111;
+        let t114 = mass_11 - mass_00 * t112.powi(2);
+        let t115 = 1.0 / t114;
+        let t116 = t115 * (mass_12 - mass_00 * (t112 * t113));
+        let t117 = if ph[0].active {
+            ph[0].amp * (t9 * (-1.0 / ph[0].tau_s))
+        } else {
+            0.0
+        };
+        let t118 = t10 * (d.se_k1sec * t117);
+        let t119 = if ph[1].active {
+            ph[1].amp * (t26 * (-1.0 / ph[1].tau_s))
+        } else {
+            0.0
+        };
+        let t120 = t27 * (d.sf_k1sec * t119);
+        let t121 = (if ph[0].active { t118 } else { 0.0 })
+            - (if ph[1].active { t120 } else { 0.0 });
+        let t122 = if ph[2].active {
+            ph[2].amp * (t43 * (-1.0 / ph[2].tau_s))
+        } else {
+            0.0
+        };
+        let t123 = t44 * (d.ee_k1sec * t122);
+        let t124 = if ph[3].active {
+            ph[3].amp * (t60 * (-1.0 / ph[3].tau_s))
+        } else {
+            0.0
+        };
+        let t125 = t61 * (d.ef_k1sec * t124);
+        let t126 = if ph[4].active {
+            ph[4].amp * (t77 * (-1.0 / ph[4].tau_s))
+        } else {
+            0.0
+        };
+        let t127 = t78 * (d.wf_k1sec * t126);
+        let t128 = if ph[5].active {
+            ph[5].amp * (t94 * (-1.0 / ph[5].tau_s))
+        } else {
+            0.0
+        };
+        let t129 = t95 * (d.we_k1sec * t128);
+        let t130 = (if ph[2].active { t123 } else { 0.0 })
+            - (if ph[3].active { t125 } else { 0.0 }) - t112 * t121;
+        let t131 = 1.0 / (d.mass_22 - mass_00 * t113.powi(2) - t114 * t116.powi(2))
+            * ((if ph[4].active { t127 } else { 0.0 })
+                - (if ph[5].active { t129 } else { 0.0 }) - t113 * t121 - t116 * t130);
+        let t132 = t115 * t130 - t116 * t131;
+        let t133 = if t14 { 0.0 } else { p.se_mmax_nm * (t12 * t117) };
+        let t134 = p.se_mvsh * (p.se_mvvm_rad_s * (p.mver * (t133 / p.se_mmax_nm)));
+        let t135 = if t15 { 0.0 } else { t118 };
+        let t136 = p.mvshl * t134;
+        let t137 = t118 - t133;
+        let t138 = d.c22 * (d.c21 * t133);
+        let t139 = if t31 { 0.0 } else { p.sf_mmax_nm * (t29 * t119) };
+        let t140 = p.sf_mvsh * (p.sf_mvvm_rad_s * (p.mver * (t139 / p.sf_mmax_nm)));
+        let t141 = if t32 { 0.0 } else { t120 };
+        let t142 = p.mvshl * t140;
+        let t143 = t120 - t139;
+        let t144 = d.c22 * (d.c31 * t139);
+        let t145 = if t48 { 0.0 } else { p.ee_mmax_nm * (t46 * t122) };
+        let t146 = p.ee_mvsh * (p.ee_mvvm_rad_s * (p.mver * (t145 / p.ee_mmax_nm)));
+        let t147 = if t49 { 0.0 } else { t123 };
+        let t148 = p.mvshl * t146;
+        let t149 = t123 - t145;
+        let t150 = d.c22 * (d.c39 * t145);
+        let t151 = if t65 { 0.0 } else { p.ef_mmax_nm * (t63 * t124) };
+        let t152 = p.ef_mvsh * (p.ef_mvvm_rad_s * (p.mver * (t151 / p.ef_mmax_nm)));
+        let t153 = if t66 { 0.0 } else { t125 };
+        let t154 = p.mvshl * t152;
+        let t155 = t125 - t151;
+        let t156 = d.c22 * (d.c46 * t151);
+        let t157 = if t82 { 0.0 } else { p.wf_mmax_nm * (t80 * t126) };
+        let t158 = p.wf_mvsh * (p.wf_mvvm_rad_s * (p.mver * (t157 / p.wf_mmax_nm)));
+        let t159 = if t83 { 0.0 } else { t127 };
+        let t160 = p.mvshl * t158;
+        let t161 = t127 - t157;
+        let t162 = d.c22 * (d.c54 * t157);
+        let t163 = if t99 { 0.0 } else { p.we_mmax_nm * (t97 * t128) };
+        let t164 = p.we_mvsh * (p.we_mvvm_rad_s * (p.mver * (t163 / p.we_mmax_nm)));
+        let t165 = if t100 { 0.0 } else { t129 };
+        let t166 = p.mvshl * t164;
+        let t167 = t129 - t163;
+        let t168 = d.c22 * (d.c61 * t163);
+        dfdt[3] = t111 * t121 - t112 * t132 - t113 * t131;
+        dfdt[4] = t132;
+        dfdt[5] = t131;
         dfdt[6] = if ph[0].active {
             if se_sec_torque_active < se_isometric_torque {
-                (t16 * t133 + se_bh * (t132 - t134)) / t17
-                    - se_bh * t16 / t17 * ((t134 + p.se_mvsh * t132) / t17)
+                (t17 * t134 + se_bh * (t133 - t135)) / t18
+                    - se_bh * t17 / t18 * ((t135 + p.se_mvsh * t133) / t18)
             } else {
-                if t19 < t22 {
-                    -(t21 * t135 + t18 * (t136 / t20 - t21 * ((t137 - t136) / t20)))
+                if t20 < t23 {
+                    -(t22 * t136 + t19 * (t137 / t21 - t22 * ((t138 - t137) / t21)))
                 } else {
-                    -((d.c23 + t24) * t135
-                        + t18
-                            * ((t136 - p.lengthening_pole_fraction * t137) / t23
-                                - t24 * (d.c24 * t137 / t23)))
+                    -((d.c23 + t25) * t136
+                        + t19
+                            * ((t137 - p.lengthening_pole_fraction * t138) / t24
+                                - t25 * (d.c24 * t138 / t24)))
                 }
             }
         } else {
@@ -1957,16 +2168,16 @@ impl Arm {
         };
         dfdt[7] = if ph[1].active {
             if sf_sec_torque_active < sf_isometric_torque {
-                (t33 * t139 + sf_bh * (t138 - t140)) / t34
-                    - sf_bh * t33 / t34 * ((t140 + p.sf_mvsh * t138) / t34)
+                (t34 * t140 + sf_bh * (t139 - t141)) / t35
+                    - sf_bh * t34 / t35 * ((t141 + p.sf_mvsh * t139) / t35)
             } else {
-                if t36 < t39 {
-                    -(t38 * t141 + t35 * (t142 / t37 - t38 * ((t143 - t142) / t37)))
+                if t37 < t40 {
+                    -(t39 * t142 + t36 * (t143 / t38 - t39 * ((t144 - t143) / t38)))
                 } else {
-                    -((d.c23 + t41) * t141
-                        + t35
-                            * ((t142 - p.lengthening_pole_fraction * t143) / t40
-                                - t41 * (d.c24 * t143 / t40)))
+                    -((d.c23 + t42) * t142
+                        + t36
+                            * ((t143 - p.lengthening_pole_fraction * t144) / t41
+                                - t42 * (d.c24 * t144 / t41)))
                 }
             }
         } else {
@@ -1974,16 +2185,16 @@ impl Arm {
         };
         dfdt[8] = if ph[2].active {
             if ee_sec_torque_active < ee_isometric_torque {
-                (t50 * t145 + ee_bh * (t144 - t146)) / t51
-                    - ee_bh * t50 / t51 * ((t146 + p.ee_mvsh * t144) / t51)
+                (t51 * t146 + ee_bh * (t145 - t147)) / t52
+                    - ee_bh * t51 / t52 * ((t147 + p.ee_mvsh * t145) / t52)
             } else {
-                if t53 < t56 {
-                    -(t55 * t147 + t52 * (t148 / t54 - t55 * ((t149 - t148) / t54)))
+                if t54 < t57 {
+                    -(t56 * t148 + t53 * (t149 / t55 - t56 * ((t150 - t149) / t55)))
                 } else {
-                    -((d.c23 + t58) * t147
-                        + t52
-                            * ((t148 - p.lengthening_pole_fraction * t149) / t57
-                                - t58 * (d.c24 * t149 / t57)))
+                    -((d.c23 + t59) * t148
+                        + t53
+                            * ((t149 - p.lengthening_pole_fraction * t150) / t58
+                                - t59 * (d.c24 * t150 / t58)))
                 }
             }
         } else {
@@ -1991,16 +2202,16 @@ impl Arm {
         };
         dfdt[9] = if ph[3].active {
             if ef_sec_torque_active < ef_isometric_torque {
-                (t67 * t151 + ef_bh * (t150 - t152)) / t68
-                    - ef_bh * t67 / t68 * ((t152 + p.ef_mvsh * t150) / t68)
+                (t68 * t152 + ef_bh * (t151 - t153)) / t69
+                    - ef_bh * t68 / t69 * ((t153 + p.ef_mvsh * t151) / t69)
             } else {
-                if t70 < t73 {
-                    -(t72 * t153 + t69 * (t154 / t71 - t72 * ((t155 - t154) / t71)))
+                if t71 < t74 {
+                    -(t73 * t154 + t70 * (t155 / t72 - t73 * ((t156 - t155) / t72)))
                 } else {
-                    -((d.c23 + t75) * t153
-                        + t69
-                            * ((t154 - p.lengthening_pole_fraction * t155) / t74
-                                - t75 * (d.c24 * t155 / t74)))
+                    -((d.c23 + t76) * t154
+                        + t70
+                            * ((t155 - p.lengthening_pole_fraction * t156) / t75
+                                - t76 * (d.c24 * t156 / t75)))
                 }
             }
         } else {
@@ -2008,16 +2219,16 @@ impl Arm {
         };
         dfdt[10] = if ph[4].active {
             if wf_sec_torque_active < wf_isometric_torque {
-                (t84 * t157 + wf_bh * (t156 - t158)) / t85
-                    - wf_bh * t84 / t85 * ((t158 + p.wf_mvsh * t156) / t85)
+                (t85 * t158 + wf_bh * (t157 - t159)) / t86
+                    - wf_bh * t85 / t86 * ((t159 + p.wf_mvsh * t157) / t86)
             } else {
-                if t87 < t90 {
-                    -(t89 * t159 + t86 * (t160 / t88 - t89 * ((t161 - t160) / t88)))
+                if t88 < t91 {
+                    -(t90 * t160 + t87 * (t161 / t89 - t90 * ((t162 - t161) / t89)))
                 } else {
-                    -((d.c23 + t92) * t159
-                        + t86
-                            * ((t160 - p.lengthening_pole_fraction * t161) / t91
-                                - t92 * (d.c24 * t161 / t91)))
+                    -((d.c23 + t93) * t160
+                        + t87
+                            * ((t161 - p.lengthening_pole_fraction * t162) / t92
+                                - t93 * (d.c24 * t162 / t92)))
                 }
             }
         } else {
@@ -2025,16 +2236,16 @@ impl Arm {
         };
         dfdt[11] = if ph[5].active {
             if we_sec_torque_active < we_isometric_torque {
-                (t101 * t163 + we_bh * (t162 - t164)) / t102
-                    - we_bh * t101 / t102 * ((t164 + p.we_mvsh * t162) / t102)
+                (t102 * t164 + we_bh * (t163 - t165)) / t103
+                    - we_bh * t102 / t103 * ((t165 + p.we_mvsh * t163) / t103)
             } else {
-                if t104 < t107 {
-                    -(t106 * t165 + t103 * (t166 / t105 - t106 * ((t167 - t166) / t105)))
+                if t105 < t108 {
+                    -(t107 * t166 + t104 * (t167 / t106 - t107 * ((t168 - t167) / t106)))
                 } else {
-                    -((d.c23 + t109) * t165
-                        + t103
-                            * ((t166 - p.lengthening_pole_fraction * t167) / t108
-                                - t109 * (d.c24 * t167 / t108)))
+                    -((d.c23 + t110) * t166
+                        + t104
+                            * ((t167 - p.lengthening_pole_fraction * t168) / t109
+                                - t110 * (d.c24 * t168 / t109)))
                 }
             }
         } else {
@@ -2049,296 +2260,371 @@ impl Arm {
         ph: &[MusclePhase; N_MUSCLES],
     ) -> Outputs {
         let (p, d) = (&self.p, &self.d);
-        let t1 = y[0] + y[1];
-        let t2 = y[3] + y[4];
-        let t3 = y[5] + t2;
-        let t4 = y[3] * t2;
-        let t5 = y[1].cos();
-        let t6 = y[1] + y[2];
-        let t7 = y[2].sin();
-        let t8 = t6.sin();
-        let t9 = y[1].sin();
-        let t10 = d.c8 * y[2].cos();
-        let t11 = 2.0 * t10;
-        let t12 = d.c6 * t6.cos();
-        let t13 = t5 * d.c5;
-        let t14 = d.c2 * t5;
-        let mass_00 = 2.0 * t14 + (2.0 * t13 + (2.0 * t12 + (t11 + d.c13)));
-        let mass_11 = t11 + d.c14;
-        let mass_01 = t14 + (t13 + (t12 + mass_11));
-        let mass_12 = t10 + d.mass_22;
-        let mass_02 = t12 + mass_12;
-        let t15 = d.c2 * t9;
-        let t16 = d.c5 * t9;
-        let t17 = d.c6 * t8;
-        let t18 = -t17;
-        let t19 = -2.0 * t17;
-        let t20 = y[3] * y[4];
-        let t21 = d.c8 * t7;
-        let t22 = -2.0 * t21;
-        let t23 = y[3] * y[5];
-        let t24 = t22 + t18;
-        let t25 = y[4] * y[5];
-        let t26 = t18 - t21;
-        let t27 = y[5] * y[5];
-        let t28 = -t15 - t16 + t18;
-        let t29 = d.c12 * (p.hand_cm_from_proximal_m * (y[2] + t1).sin());
-        let t30 = t1.sin();
-        let t31 = y[0].sin();
-        let t32 = p.upper_arm_length_m * t31;
-        let t33 = -(d.c11 * (p.forearm_cm_from_proximal_m * t30));
-        let t34 = -t29 - d.c12 * (p.forearm_length_m * t30);
-        let t35 = t21 * t25;
-        let t36 = d.c6 * (y[3] * t3) * t8;
-        let t37 = -t;
-        let se_activation = ph[0].base
-            + ph[0].amp * ((ph[0].t0_s + t37) / ph[0].tau_s).exp();
+        let t1 = y[3] + y[4];
+        let t2 = y[5] + t1;
+        let t3 = y[3] * t1;
+        let (s4, c4) = y[1].sin_cos();
+        let (s5, c5) = y[2].sin_cos();
+        let (s6, c6) = y[0].sin_cos();
+        let t7 = d.c8 * c5;
+        let t8 = 2.0 * t7;
+        let t9 = c4 * d.c5;
+        let t10 = d.c2 * c4;
+        let mass_11 = t8 + d.c14;
+        let mass_12 = t7 + d.mass_22;
+        let t11 = d.c2 * s4;
+        let t12 = d.c5 * s4;
+        let t13 = y[3] * y[4];
+        let t14 = d.c8 * s5;
+        let t15 = -2.0 * t14;
+        let t16 = y[3] * y[5];
+        let t17 = y[4] * y[5];
+        let t18 = y[5] * y[5];
+        let t19 = p.upper_arm_length_m * s6;
+        let t20 = t14 * t17;
+        let t21 = c5 * s4 + c4 * s5;
+        let t22 = d.c6 * (c4 * c5 - s5 * s4);
+        let mass_00 = 2.0 * t22 + (2.0 * t10 + (2.0 * t9 + (t8 + d.c13)));
+        let mass_01 = t22 + (t10 + (t9 + mass_11));
+        let mass_02 = mass_12 + t22;
+        let t23 = d.c6 * t21;
+        let t24 = -2.0 * t23;
+        let t25 = -t23;
+        let t26 = -t11 - t12 + t25;
+        let t27 = -t14 + t25;
+        let t28 = t15 + t25;
+        let t29 = d.c6 * (y[3] * t2) * t21;
+        let t30 = c4 * s6 + c6 * s4;
+        let t31 = -(d.c11 * (p.forearm_cm_from_proximal_m * t30));
+        let t32 = d.c12
+            * (p.hand_cm_from_proximal_m * (s5 * (c4 * c6 - s4 * s6) + c5 * t30));
+        let t33 = -t32;
+        let t34 = -(d.c12 * (p.forearm_length_m * t30));
+        let t35 = -t;
+        let se_activation = if ph[0].active {
+            ph[0].base + ph[0].amp * ((ph[0].t0_s + t35) / ph[0].tau_s).exp()
+        } else {
+            0.0
+        };
         let se_sec_stretch = y[6] - y[0];
         let se_sec_torque_active = se_activation * d.se_k1sec
-            * (-1.0 + (se_sec_stretch * d.se_k2sec).exp());
-        let t38 = p.shoulder_flexion_sign * (y[6] + d.c18) + d.c19;
-        let t39 = p.se_mmax_nm
+            * (-1.0
+                + (if ph[0].active {
+                    (se_sec_stretch * d.se_k2sec).exp()
+                } else {
+                    1.0
+                }));
+        let t36 = p.shoulder_flexion_sign * (y[6] + d.c18) + d.c19;
+        let t37 = p.se_mmax_nm
             * (se_activation
-                * ((-(t38 / p.se_mxsh_rad).powi(2)).exp() + p.se_mxsl_per_rad * t38));
-        let se_isometric_torque = if t39 < d.c20 { d.c20 } else { t39 };
+                * ((if ph[0].active {
+                    (-(t36 / p.se_mxsh_rad).powi(2)).exp()
+                } else {
+                    0.0
+                }) + p.se_mxsl_per_rad * t36));
+        let se_isometric_torque = if t37 < d.c20 { d.c20 } else { t37 };
         let se_bh = p.se_mvsh
             * (p.se_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
-        let t40 = if se_sec_torque_active < 0.0 { 0.0 } else { se_sec_torque_active };
-        let t41 = p.mvshl * se_bh;
-        let t42 = se_sec_torque_active - se_isometric_torque;
+        let t38 = if se_sec_torque_active < 0.0 { 0.0 } else { se_sec_torque_active };
+        let t39 = p.mvshl * se_bh;
+        let t40 = se_sec_torque_active - se_isometric_torque;
         let se_lengthening_pole = d.c22 * (se_isometric_torque * d.c21);
-        let t43 = p.lengthening_pole_fraction * se_lengthening_pole;
+        let t41 = p.lengthening_pole_fraction * se_lengthening_pole;
         let se_cc_velocity = if ph[0].active {
             if se_sec_torque_active < se_isometric_torque {
-                se_bh * (se_isometric_torque - t40)
-                    / (t40 + p.se_mvsh * se_isometric_torque)
+                se_bh * (se_isometric_torque - t38)
+                    / (t38 + p.se_mvsh * se_isometric_torque)
             } else {
-                if t42 < t43 {
-                    -(t41 * (t42 / (se_lengthening_pole - t42)))
+                if t40 < t41 {
+                    -(t39 * (t40 / (se_lengthening_pole - t40)))
                 } else {
-                    -(t41 * (d.c23 + (t42 - t43) / (se_lengthening_pole * d.c24)))
+                    -(t39 * (d.c23 + (t40 - t41) / (se_lengthening_pole * d.c24)))
                 }
             }
         } else {
             y[3]
         };
         let se_sec_torque = if ph[0].active { se_sec_torque_active } else { 0.0 };
-        let t44 = y[0] + d.c18;
-        let se_pec_torque = d.se_k1pec * (-1.0 + (-(t44 * d.se_k2pec)).exp())
-            - p.se_pesl_nm_per_rad * t44;
+        let t42 = y[0] + d.c18;
+        let se_pec_torque = d.se_k1pec * (-1.0 + (-(t42 * d.se_k2pec)).exp())
+            - p.se_pesl_nm_per_rad * t42;
         let se_torque = se_sec_torque + se_pec_torque;
-        let sf_activation = ph[1].base
-            + ph[1].amp * ((ph[1].t0_s + t37) / ph[1].tau_s).exp();
+        let sf_activation = if ph[1].active {
+            ph[1].base + ph[1].amp * ((ph[1].t0_s + t35) / ph[1].tau_s).exp()
+        } else {
+            0.0
+        };
         let sf_sec_stretch = y[0] + y[7];
         let sf_sec_torque_active = sf_activation * d.sf_k1sec
-            * (-1.0 + (sf_sec_stretch * d.sf_k2sec).exp());
-        let t45 = p.shoulder_flexion_sign * (d.c18 - y[7]) + d.c29;
-        let t46 = p.sf_mmax_nm
+            * (-1.0
+                + (if ph[1].active {
+                    (sf_sec_stretch * d.sf_k2sec).exp()
+                } else {
+                    1.0
+                }));
+        let t43 = p.shoulder_flexion_sign * (d.c18 - y[7]) + d.c29;
+        let t44 = p.sf_mmax_nm
             * (sf_activation
-                * ((-(t45 / p.sf_mxsh_rad).powi(2)).exp() + p.sf_mxsl_per_rad * t45));
-        let sf_isometric_torque = if t46 < d.c30 { d.c30 } else { t46 };
+                * ((if ph[1].active {
+                    (-(t43 / p.sf_mxsh_rad).powi(2)).exp()
+                } else {
+                    0.0
+                }) + p.sf_mxsl_per_rad * t43));
+        let sf_isometric_torque = if t44 < d.c30 { d.c30 } else { t44 };
         let sf_bh = p.sf_mvsh
             * (p.sf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
-        let t47 = if sf_sec_torque_active < 0.0 { 0.0 } else { sf_sec_torque_active };
-        let t48 = p.mvshl * sf_bh;
-        let t49 = sf_sec_torque_active - sf_isometric_torque;
+        let t45 = if sf_sec_torque_active < 0.0 { 0.0 } else { sf_sec_torque_active };
+        let t46 = p.mvshl * sf_bh;
+        let t47 = sf_sec_torque_active - sf_isometric_torque;
         let sf_lengthening_pole = d.c22 * (sf_isometric_torque * d.c31);
-        let t50 = p.lengthening_pole_fraction * sf_lengthening_pole;
+        let t48 = p.lengthening_pole_fraction * sf_lengthening_pole;
         let sf_cc_velocity = if ph[1].active {
             if sf_sec_torque_active < sf_isometric_torque {
-                sf_bh * (sf_isometric_torque - t47)
-                    / (t47 + p.sf_mvsh * sf_isometric_torque)
+                sf_bh * (sf_isometric_torque - t45)
+                    / (t45 + p.sf_mvsh * sf_isometric_torque)
             } else {
-                if t49 < t50 {
-                    -(t48 * (t49 / (sf_lengthening_pole - t49)))
+                if t47 < t48 {
+                    -(t46 * (t47 / (sf_lengthening_pole - t47)))
                 } else {
-                    -(t48 * (d.c23 + (t49 - t50) / (d.c24 * sf_lengthening_pole)))
+                    -(t46 * (d.c23 + (t47 - t48) / (d.c24 * sf_lengthening_pole)))
                 }
             }
         } else {
             -y[3]
         };
         let sf_sec_torque = if ph[1].active { sf_sec_torque_active } else { 0.0 };
-        let sf_pec_torque = d.sf_k1pec * (-1.0 + (t44 * d.sf_k2pec).exp())
-            + p.sf_pesl_nm_per_rad * t44;
+        let sf_pec_torque = d.sf_k1pec * (-1.0 + (t42 * d.sf_k2pec).exp())
+            + p.sf_pesl_nm_per_rad * t42;
         let sf_torque = sf_sec_torque + sf_pec_torque;
-        let ee_activation = ph[2].base
-            + ph[2].amp * ((ph[2].t0_s + t37) / ph[2].tau_s).exp();
+        let ee_activation = if ph[2].active {
+            ph[2].base + ph[2].amp * ((ph[2].t0_s + t35) / ph[2].tau_s).exp()
+        } else {
+            0.0
+        };
         let ee_sec_stretch = y[8] - y[1];
         let ee_sec_torque_active = ee_activation * d.ee_k1sec
-            * (-1.0 + (ee_sec_stretch * d.ee_k2sec).exp());
-        let t51 = p.elbow_flexion_sign * (y[8] + d.c36) + d.c37;
-        let t52 = p.ee_mmax_nm
+            * (-1.0
+                + (if ph[2].active {
+                    (ee_sec_stretch * d.ee_k2sec).exp()
+                } else {
+                    1.0
+                }));
+        let t49 = p.elbow_flexion_sign * (y[8] + d.c36) + d.c37;
+        let t50 = p.ee_mmax_nm
             * (ee_activation
-                * ((-(t51 / p.ee_mxsh_rad).powi(2)).exp() + p.ee_mxsl_per_rad * t51));
-        let ee_isometric_torque = if t52 < d.c38 { d.c38 } else { t52 };
+                * ((if ph[2].active {
+                    (-(t49 / p.ee_mxsh_rad).powi(2)).exp()
+                } else {
+                    0.0
+                }) + p.ee_mxsl_per_rad * t49));
+        let ee_isometric_torque = if t50 < d.c38 { d.c38 } else { t50 };
         let ee_bh = p.ee_mvsh
             * (p.ee_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
-        let t53 = if ee_sec_torque_active < 0.0 { 0.0 } else { ee_sec_torque_active };
-        let t54 = p.mvshl * ee_bh;
-        let t55 = ee_sec_torque_active - ee_isometric_torque;
+        let t51 = if ee_sec_torque_active < 0.0 { 0.0 } else { ee_sec_torque_active };
+        let t52 = p.mvshl * ee_bh;
+        let t53 = ee_sec_torque_active - ee_isometric_torque;
         let ee_lengthening_pole = d.c22 * (ee_isometric_torque * d.c39);
-        let t56 = p.lengthening_pole_fraction * ee_lengthening_pole;
+        let t54 = p.lengthening_pole_fraction * ee_lengthening_pole;
         let ee_cc_velocity = if ph[2].active {
             if ee_sec_torque_active < ee_isometric_torque {
-                ee_bh * (ee_isometric_torque - t53)
-                    / (t53 + p.ee_mvsh * ee_isometric_torque)
+                ee_bh * (ee_isometric_torque - t51)
+                    / (t51 + p.ee_mvsh * ee_isometric_torque)
             } else {
-                if t55 < t56 {
-                    -(t54 * (t55 / (ee_lengthening_pole - t55)))
+                if t53 < t54 {
+                    -(t52 * (t53 / (ee_lengthening_pole - t53)))
                 } else {
-                    -(t54 * (d.c23 + (t55 - t56) / (d.c24 * ee_lengthening_pole)))
+                    -(t52 * (d.c23 + (t53 - t54) / (d.c24 * ee_lengthening_pole)))
                 }
             }
         } else {
             y[4]
         };
         let ee_sec_torque = if ph[2].active { ee_sec_torque_active } else { 0.0 };
-        let t57 = y[1] + d.c36;
-        let ee_pec_torque = d.ee_k1pec * (-1.0 + (-(t57 * d.ee_k2pec)).exp())
-            - p.ee_pesl_nm_per_rad * t57;
+        let t55 = y[1] + d.c36;
+        let ee_pec_torque = d.ee_k1pec * (-1.0 + (-(t55 * d.ee_k2pec)).exp())
+            - p.ee_pesl_nm_per_rad * t55;
         let ee_torque = ee_sec_torque + ee_pec_torque;
-        let ef_activation = ph[3].base
-            + ph[3].amp * ((ph[3].t0_s + t37) / ph[3].tau_s).exp();
+        let ef_activation = if ph[3].active {
+            ph[3].base + ph[3].amp * ((ph[3].t0_s + t35) / ph[3].tau_s).exp()
+        } else {
+            0.0
+        };
         let ef_sec_stretch = y[1] + y[9];
         let ef_sec_torque_active = ef_activation * d.ef_k1sec
-            * (-1.0 + (ef_sec_stretch * d.ef_k2sec).exp());
-        let t58 = p.elbow_flexion_sign * (d.c36 - y[9]) + d.c44;
-        let t59 = p.ef_mmax_nm
+            * (-1.0
+                + (if ph[3].active {
+                    (ef_sec_stretch * d.ef_k2sec).exp()
+                } else {
+                    1.0
+                }));
+        let t56 = p.elbow_flexion_sign * (d.c36 - y[9]) + d.c44;
+        let t57 = p.ef_mmax_nm
             * (ef_activation
-                * ((-(t58 / p.ef_mxsh_rad).powi(2)).exp() + p.ef_mxsl_per_rad * t58));
-        let ef_isometric_torque = if t59 < d.c45 { d.c45 } else { t59 };
+                * ((if ph[3].active {
+                    (-(t56 / p.ef_mxsh_rad).powi(2)).exp()
+                } else {
+                    0.0
+                }) + p.ef_mxsl_per_rad * t56));
+        let ef_isometric_torque = if t57 < d.c45 { d.c45 } else { t57 };
         let ef_bh = p.ef_mvsh
             * (p.ef_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
-        let t60 = if ef_sec_torque_active < 0.0 { 0.0 } else { ef_sec_torque_active };
-        let t61 = p.mvshl * ef_bh;
-        let t62 = ef_sec_torque_active - ef_isometric_torque;
+        let t58 = if ef_sec_torque_active < 0.0 { 0.0 } else { ef_sec_torque_active };
+        let t59 = p.mvshl * ef_bh;
+        let t60 = ef_sec_torque_active - ef_isometric_torque;
         let ef_lengthening_pole = d.c22 * (ef_isometric_torque * d.c46);
-        let t63 = p.lengthening_pole_fraction * ef_lengthening_pole;
+        let t61 = p.lengthening_pole_fraction * ef_lengthening_pole;
         let ef_cc_velocity = if ph[3].active {
             if ef_sec_torque_active < ef_isometric_torque {
-                ef_bh * (ef_isometric_torque - t60)
-                    / (t60 + p.ef_mvsh * ef_isometric_torque)
+                ef_bh * (ef_isometric_torque - t58)
+                    / (t58 + p.ef_mvsh * ef_isometric_torque)
             } else {
-                if t62 < t63 {
-                    -(t61 * (t62 / (ef_lengthening_pole - t62)))
+                if t60 < t61 {
+                    -(t59 * (t60 / (ef_lengthening_pole - t60)))
                 } else {
-                    -(t61 * (d.c23 + (t62 - t63) / (d.c24 * ef_lengthening_pole)))
+                    -(t59 * (d.c23 + (t60 - t61) / (d.c24 * ef_lengthening_pole)))
                 }
             }
         } else {
             -y[4]
         };
         let ef_sec_torque = if ph[3].active { ef_sec_torque_active } else { 0.0 };
-        let ef_pec_torque = d.ef_k1pec * (-1.0 + (t57 * d.ef_k2pec).exp())
-            + p.ef_pesl_nm_per_rad * t57;
+        let ef_pec_torque = d.ef_k1pec * (-1.0 + (t55 * d.ef_k2pec).exp())
+            + p.ef_pesl_nm_per_rad * t55;
         let ef_torque = ef_sec_torque + ef_pec_torque;
-        let wf_activation = ph[4].base
-            + ph[4].amp * ((ph[4].t0_s + t37) / ph[4].tau_s).exp();
+        let wf_activation = if ph[4].active {
+            ph[4].base + ph[4].amp * ((ph[4].t0_s + t35) / ph[4].tau_s).exp()
+        } else {
+            0.0
+        };
         let wf_sec_stretch = y[10] - y[2];
         let wf_sec_torque_active = wf_activation * d.wf_k1sec
-            * (-1.0 + (wf_sec_stretch * d.wf_k2sec).exp());
-        let t64 = p.wrist_flexion_sign * (y[10] + d.c51) + d.c52;
-        let t65 = p.wf_mmax_nm
+            * (-1.0
+                + (if ph[4].active {
+                    (wf_sec_stretch * d.wf_k2sec).exp()
+                } else {
+                    1.0
+                }));
+        let t62 = p.wrist_flexion_sign * (y[10] + d.c51) + d.c52;
+        let t63 = p.wf_mmax_nm
             * (wf_activation
-                * ((-(t64 / p.wf_mxsh_rad).powi(2)).exp() + p.wf_mxsl_per_rad * t64));
-        let wf_isometric_torque = if t65 < d.c53 { d.c53 } else { t65 };
+                * ((if ph[4].active {
+                    (-(t62 / p.wf_mxsh_rad).powi(2)).exp()
+                } else {
+                    0.0
+                }) + p.wf_mxsl_per_rad * t62));
+        let wf_isometric_torque = if t63 < d.c53 { d.c53 } else { t63 };
         let wf_bh = p.wf_mvsh
             * (p.wf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
-        let t66 = if wf_sec_torque_active < 0.0 { 0.0 } else { wf_sec_torque_active };
-        let t67 = p.mvshl * wf_bh;
-        let t68 = wf_sec_torque_active - wf_isometric_torque;
+        let t64 = if wf_sec_torque_active < 0.0 { 0.0 } else { wf_sec_torque_active };
+        let t65 = p.mvshl * wf_bh;
+        let t66 = wf_sec_torque_active - wf_isometric_torque;
         let wf_lengthening_pole = d.c22 * (wf_isometric_torque * d.c54);
-        let t69 = p.lengthening_pole_fraction * wf_lengthening_pole;
+        let t67 = p.lengthening_pole_fraction * wf_lengthening_pole;
         let wf_cc_velocity = if ph[4].active {
             if wf_sec_torque_active < wf_isometric_torque {
-                wf_bh * (wf_isometric_torque - t66)
-                    / (t66 + p.wf_mvsh * wf_isometric_torque)
+                wf_bh * (wf_isometric_torque - t64)
+                    / (t64 + p.wf_mvsh * wf_isometric_torque)
             } else {
-                if t68 < t69 {
-                    -(t67 * (t68 / (wf_lengthening_pole - t68)))
+                if t66 < t67 {
+                    -(t65 * (t66 / (wf_lengthening_pole - t66)))
                 } else {
-                    -(t67 * (d.c23 + (t68 - t69) / (d.c24 * wf_lengthening_pole)))
+                    -(t65 * (d.c23 + (t66 - t67) / (d.c24 * wf_lengthening_pole)))
                 }
             }
         } else {
             y[5]
         };
         let wf_sec_torque = if ph[4].active { wf_sec_torque_active } else { 0.0 };
-        let t70 = y[2] + d.c51;
-        let wf_pec_torque = d.wf_k1pec * (-1.0 + (-(t70 * d.wf_k2pec)).exp())
-            - p.wf_pesl_nm_per_rad * t70;
+        let t68 = y[2] + d.c51;
+        let wf_pec_torque = d.wf_k1pec * (-1.0 + (-(t68 * d.wf_k2pec)).exp())
+            - p.wf_pesl_nm_per_rad * t68;
         let wf_torque = wf_sec_torque + wf_pec_torque;
-        let we_activation = ph[5].base
-            + ph[5].amp * ((ph[5].t0_s + t37) / ph[5].tau_s).exp();
+        let we_activation = if ph[5].active {
+            ph[5].base + ph[5].amp * ((ph[5].t0_s + t35) / ph[5].tau_s).exp()
+        } else {
+            0.0
+        };
         let we_sec_stretch = y[2] + y[11];
         let we_sec_torque_active = we_activation * d.we_k1sec
-            * (-1.0 + (we_sec_stretch * d.we_k2sec).exp());
-        let t71 = p.wrist_flexion_sign * (d.c51 - y[11]) + d.c59;
-        let t72 = p.we_mmax_nm
+            * (-1.0
+                + (if ph[5].active {
+                    (we_sec_stretch * d.we_k2sec).exp()
+                } else {
+                    1.0
+                }));
+        let t69 = p.wrist_flexion_sign * (d.c51 - y[11]) + d.c59;
+        let t70 = p.we_mmax_nm
             * (we_activation
-                * ((-(t71 / p.we_mxsh_rad).powi(2)).exp() + p.we_mxsl_per_rad * t71));
-        let we_isometric_torque = if t72 < d.c60 { d.c60 } else { t72 };
+                * ((if ph[5].active {
+                    (-(t69 / p.we_mxsh_rad).powi(2)).exp()
+                } else {
+                    0.0
+                }) + p.we_mxsl_per_rad * t69));
+        let we_isometric_torque = if t70 < d.c60 { d.c60 } else { t70 };
         let we_bh = p.we_mvsh
             * (p.we_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
-        let t73 = if we_sec_torque_active < 0.0 { 0.0 } else { we_sec_torque_active };
-        let t74 = p.mvshl * we_bh;
-        let t75 = we_sec_torque_active - we_isometric_torque;
+        let t71 = if we_sec_torque_active < 0.0 { 0.0 } else { we_sec_torque_active };
+        let t72 = p.mvshl * we_bh;
+        let t73 = we_sec_torque_active - we_isometric_torque;
         let we_lengthening_pole = d.c22 * (we_isometric_torque * d.c61);
-        let t76 = p.lengthening_pole_fraction * we_lengthening_pole;
+        let t74 = p.lengthening_pole_fraction * we_lengthening_pole;
         let we_cc_velocity = if ph[5].active {
             if we_sec_torque_active < we_isometric_torque {
-                we_bh * (we_isometric_torque - t73)
-                    / (t73 + p.we_mvsh * we_isometric_torque)
+                we_bh * (we_isometric_torque - t71)
+                    / (t71 + p.we_mvsh * we_isometric_torque)
             } else {
-                if t75 < t76 {
-                    -(t74 * (t75 / (we_lengthening_pole - t75)))
+                if t73 < t74 {
+                    -(t72 * (t73 / (we_lengthening_pole - t73)))
                 } else {
-                    -(t74 * (d.c23 + (t75 - t76) / (d.c24 * we_lengthening_pole)))
+                    -(t72 * (d.c23 + (t73 - t74) / (d.c24 * we_lengthening_pole)))
                 }
             }
         } else {
             -y[5]
         };
         let we_sec_torque = if ph[5].active { we_sec_torque_active } else { 0.0 };
-        let we_pec_torque = d.we_k1pec * (-1.0 + (t70 * d.we_k2pec).exp())
-            + p.we_pesl_nm_per_rad * t70;
+        let we_pec_torque = d.we_k1pec * (-1.0 + (t68 * d.we_k2pec).exp())
+            + p.we_pesl_nm_per_rad * t68;
         let we_torque = we_sec_torque + we_pec_torque;
         let shoulder_muscle_torque = se_torque - sf_torque;
         let elbow_muscle_torque = ee_torque - ef_torque;
         let wrist_muscle_torque = wf_torque - we_torque;
-        let t77 = shoulder_muscle_torque - p.shoulder_viscosity_nm_s_per_rad * y[3]
-            - (t20 * (t19 + (-2.0 * t15 + -2.0 * t16))
-                + (y[4] * y[4] * t28
-                    + (t26 * t27 + ((t19 + t22) * t23 + t24 * t25 - t17 * t25))))
-            - (t34 - d.c12 * t32 + t33 - d.c10 * (p.upper_arm_cm_from_proximal_m * t31)
-                - d.c11 * t32);
-        let t78 = 1.0 / mass_00;
-        let t79 = mass_01 * t78;
-        let t80 = mass_02 * t78;
-        let t81 = mass_11 - mass_00 * t79.powi(2);
-        let t82 = 1.0 / t81;
-        let t83 = t82 * (mass_12 - mass_00 * (t79 * t80));
-        let t84 = elbow_muscle_torque - p.elbow_viscosity_nm_s_per_rad * y[4]
-            - (t20 * t28
-                + (d.c2 * t4 * t9
-                    + (t4 * d.c5 * t9 + (t36 + (t23 * t24 + -2.0 * t35 - t21 * t27)))))
-            - (t34 + t33) - t77 * t79;
+        let t75 = shoulder_muscle_torque - p.shoulder_viscosity_nm_s_per_rad * y[3]
+            - (t17 * t28
+                + (t16 * (t15 + t24)
+                    + (t18 * t27
+                        + (t13 * (-2.0 * t11 + -2.0 * t12 + t24) + y[4] * y[4] * t26)
+                        - t17 * t23)))
+            - (-(d.c12 * t19) - d.c10 * (p.upper_arm_cm_from_proximal_m * s6)
+                - d.c11 * t19 + t31 + t33 + t34);
+        let t76 = 1.0 / mass_00;
+        let t77 = mass_01 * t76;
+        let t78 = mass_02 * t76;
+        let t79 = mass_11 - mass_00 * t77.powi(2);
+        let t80 = 1.0 / t79;
+        let t81 = t80 * (mass_12 - mass_00 * (t77 * t78));
+        let t82 = elbow_muscle_torque - p.elbow_viscosity_nm_s_per_rad * y[4]
+            - (t16 * t28
+                + (t29
+                    + (t13 * t26
+                        + (d.c2 * t3 * s4
+                            + (t3 * d.c5 * s4 + (-2.0 * t20 - t14 * t18))))))
+            - (t31 + t33 + t34) - t75 * t77;
         let wrist_acceleration = 1.0
-            / (d.mass_22 - mass_00 * t80.powi(2) - t81 * t83.powi(2))
-            * (t29
+            / (d.mass_22 - mass_00 * t78.powi(2) - t79 * t81.powi(2))
+            * (t32
                 + (wrist_muscle_torque - p.wrist_viscosity_nm_s_per_rad * y[5]
-                    - (d.c8 * (t2 * t3) * t7 + (t23 * t26 + (t36 - t35 - t17 * t20))))
-                - t77 * t80 - t83 * t84);
-        let elbow_acceleration = t82 * t84 - t83 * wrist_acceleration;
-        let shoulder_acceleration = t77 * t78 - t79 * elbow_acceleration
-            - t80 * wrist_acceleration;
+                    - (t16 * t27 + (t29 + (d.c8 * (t1 * t2) * s5 - t20)) - t13 * t23))
+                - t75 * t78 - t81 * t82);
+        let elbow_acceleration = t80 * t82 - t81 * wrist_acceleration;
+        let shoulder_acceleration = t75 * t76 - t77 * elbow_acceleration
+            - t78 * wrist_acceleration;
         Outputs {
             joint_muscle_torque_nm: [
                 shoulder_muscle_torque,
@@ -2404,37 +2690,39 @@ impl Arm {
     /// shoulder height.
     pub fn energy(&self, y: &[f64; DIM]) -> (f64, f64) {
         let (p, d) = (&self.p, &self.d);
-        let t1 = y[0] + y[1];
-        let t2 = y[3] + y[4];
-        let t3 = y[5] + t2;
-        let t4 = y[3] * y[3];
-        let t5 = y[3] * t2;
-        let t6 = y[1].cos();
-        let t7 = t2 * t2;
-        let t8 = y[0].cos();
-        let t9 = p.upper_arm_length_m * t8;
-        let t10 = t1.cos();
+        let t1 = y[3] + y[4];
+        let t2 = y[5] + t1;
+        let t3 = y[3] * y[3];
+        let t4 = y[3] * t1;
+        let (s5, c5) = y[1].sin_cos();
+        let t6 = t1 * t1;
+        let (s7, c7) = y[2].sin_cos();
+        let (s8, c8) = y[0].sin_cos();
+        let t9 = p.upper_arm_length_m * c8;
+        let t10 = c5 * c8 - s5 * s8;
         (
-            0.5 * (p.hand_inertia_about_cm_kg_m2 * t3.powi(2))
-                + (0.5 * (d.c9 * (t3 * t3))
-                    + (y[2].cos() * (d.c8 * (t2 * t3))
-                        + (0.5 * (t7 * d.c7)
-                            + ((y[1] + y[2]).cos() * (d.c6 * (y[3] * t3))
-                                + (t6 * (t5 * d.c5)
-                                    + (0.5 * (t4 * d.c4)
-                                        + (0.5 * (p.forearm_inertia_about_cm_kg_m2 * t2.powi(2))
-                                            + (0.5 * (d.c3 * t7)
-                                                + (t6 * (d.c2 * t5)
-                                                    + (0.5 * (t4 * d.c1)
-                                                        + (0.5 * (d.c0 * t4)
+            d.c6 * (y[3] * t2) * (c5 * c7 - s7 * s5)
+                + (0.5 * (p.hand_inertia_about_cm_kg_m2 * t2.powi(2))
+                    + (0.5 * (d.c9 * (t2 * t2))
+                        + (c7 * (d.c8 * (t1 * t2))
+                            + (0.5 * (t6 * d.c7)
+                                + (c5 * (t4 * d.c5)
+                                    + (0.5 * (t3 * d.c4)
+                                        + (0.5 * (p.forearm_inertia_about_cm_kg_m2 * t1.powi(2))
+                                            + (0.5 * (d.c3 * t6)
+                                                + (c5 * (d.c2 * t4)
+                                                    + (0.5 * (t3 * d.c1)
+                                                        + (0.5 * (d.c0 * t3)
                                                             + 0.5
                                                                 * (p.upper_arm_inertia_about_cm_kg_m2
                                                                     * y[3].powi(2))))))))))))),
-            d.c12 * (p.hand_cm_from_proximal_m * (y[2] + t1).cos())
+            d.c11 * (p.forearm_cm_from_proximal_m * t10)
                 + (d.c12 * (p.forearm_length_m * t10)
-                    + (t9 * d.c12
-                        + (d.c11 * (p.forearm_cm_from_proximal_m * t10)
-                            + (p.upper_arm_cm_from_proximal_m * t8 * d.c10
+                    + (d.c12
+                        * (p.hand_cm_from_proximal_m
+                            * (c7 * t10 - s7 * (c5 * s8 + c8 * s5)))
+                        + (t9 * d.c12
+                            + (p.upper_arm_cm_from_proximal_m * c8 * d.c10
                                 + t9 * d.c11)))),
         )
     }
