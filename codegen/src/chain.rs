@@ -153,6 +153,11 @@ pub fn chain_equations(
 /// Jacobian, where a symbolic inverse (cofactors over the determinant) grows factorially
 /// with N and gives no sharing between the Jacobian's columns. LDLᵀ rather than Cholesky:
 /// no square roots, and 1/D_j is formed once so the solves only multiply.
+///
+/// Measured (codegen/tests/rejected_alternative.rs, the chain without muscles): ∂θ̈/∂y
+/// takes 168 / 597 / 1540 nodes this way for 2 / 3 / 4 segments, against 181 / 774 /
+/// 2587 for Cramer's rule differentiated symbolically (1.1x / 1.3x / 1.7x, growing with
+/// the N! terms of the determinant).
 #[derive(Debug, Clone)]
 pub struct Ldlt {
     n: usize,
