@@ -232,3 +232,48 @@ energy_test!(
     fixtures::four_segment,
     fixture("four_segment")
 );
+
+#[test]
+fn defaults_are_the_spec_numbers_and_numbers_stay_runtime_values() {
+    let m = bundled();
+    // The generated defaults are arm.ron's numbers (a rebuild after editing a number
+    // changes them), and the same numbers read at run time.
+    assert_eq!(
+        generated::arm::Params::default(),
+        generated::arm::Params::from_model(&m)
+    );
+    // A number changed at run time reaches the equations without a rebuild.
+    let mut stronger = m.clone();
+    let se = stronger.muscle_index("SE").unwrap();
+    stronger.muscles[se].mmax_nm = 88.0;
+    let p = generated::arm::Params::from_model(&stronger);
+    assert_eq!(p.se_mmax_nm, 88.0);
+    let (a, b) = (
+        generated::arm::Arm::from_model(&m).unwrap(),
+        generated::arm::Arm::from_model(&stronger).unwrap(),
+    );
+    let mut rng = Rng(5);
+    let t = 0.3;
+    let y = random_state(&m, &mut rng);
+    let mut ph = random_phases(&m, t, &mut rng);
+    ph[se] = MusclePhase {
+        active: true,
+        base: 1.0,
+        amp: -1.0,
+        t0_s: 0.2,
+        tau_s: 0.005,
+        reset_cc: false,
+    };
+    let (mut fa, mut fb) = (vec![0.0; 12], vec![0.0; 12]);
+    ArmDynamics::rhs(&a, t, &y, &ph, &mut fa);
+    ArmDynamics::rhs(&b, t, &y, &ph, &mut fb);
+    assert_ne!(fa, fb);
+}
+
+#[test]
+fn a_model_of_another_structure_is_refused_with_how_to_rebuild() {
+    let e = generated::arm::Arm::from_model(&fixture("four_segment")).unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.contains("structure differs"), "{msg}");
+    assert!(msg.contains("THROWSIM_SPEC="), "{msg}");
+}
