@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use model_spec::{ArmSpec, Model, ScheduleEntry, SpecError};
 use rosenbrock::{Method, Options, Rosenbrock};
+use runtime::analysis::{analyse, Analysis, ReleaseSummary};
 use runtime::generated::arm::Arm;
 use runtime::throw::{simulate, Detail, Throw};
 
@@ -38,19 +39,6 @@ impl From<SpecError> for Failure {
     fn from(e: SpecError) -> Self {
         Failure::Input(e.to_string())
     }
-}
-
-/// Arguments of a subcommand that this build does not have yet.
-#[derive(clap::Args)]
-pub struct NotYet {
-    #[arg(trailing_var_arg = true, allow_hyphen_values = true, hide = true)]
-    _rest: Vec<String>,
-}
-
-pub fn not_yet(cmd: &str, issue: &str) -> Result<(), Failure> {
-    Err(Failure::Internal(format!(
-        "`throwsim {cmd}` is not built yet (issue \"{issue}\"); `throwsim check` and `throwsim codegen` are"
-    )))
 }
 
 /// The spec named on the command line, or the bundled arm compiled into the binary.
@@ -168,6 +156,14 @@ pub struct ThrowArgs {
     /// Print one JSON object instead of the summary.
     #[arg(long)]
     pub json: bool,
+    /// Also write DIR/trajectory.csv (every analysis, every 1 ms), DIR/summary.json (the
+    /// --json object) and the figures, each as PNG and SVG.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Samples per release interval (1 ms) for the analyses: work is a quadrature of
+    /// power on this grid, so finer is more accurate (1 to 1000).
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub per_interval: u32,
 }
 
 pub fn parse_method(name: &str) -> Result<Method, Failure> {
@@ -186,19 +182,28 @@ pub fn solver(method: Method, rtol: f64) -> Result<Rosenbrock, Failure> {
     if !(rtol.is_finite() && rtol > 0.0 && rtol < 1.0) {
         return Err(Failure::Input(format!("--rtol {rtol}: must be in (0, 1)")));
     }
-    Ok(Rosenbrock::new(method, Options::tolerances(rtol, rtol * 1e-2)))
+    Ok(Rosenbrock::new(
+        method,
+        Options::tolerances(rtol, rtol * 1e-2),
+    ))
 }
 
 /// `NAME=ON[:OFF]` → a schedule entry.
 fn parse_muscle(arg: &str) -> Result<ScheduleEntry, Failure> {
-    let bad = |why: &str| Failure::Input(format!("--muscle {arg}: {why} (expected NAME=ON[:OFF], times in s)"));
+    let bad = |why: &str| {
+        Failure::Input(format!(
+            "--muscle {arg}: {why} (expected NAME=ON[:OFF], times in s)"
+        ))
+    };
     let (name, times) = arg.split_once('=').ok_or_else(|| bad("no `=`"))?;
     let (on, off) = match times.split_once(':') {
         Some((on, off)) => (on, Some(off)),
         None => (times, None),
     };
     let num = |s: &str| -> Result<f64, Failure> {
-        s.trim().parse::<f64>().map_err(|_| bad(&format!("`{s}` is not a number")))
+        s.trim()
+            .parse::<f64>()
+            .map_err(|_| bad(&format!("`{s}` is not a number")))
     };
     Ok(ScheduleEntry {
         muscle: name.trim().to_string(),
@@ -245,26 +250,144 @@ pub fn throw(a: &ThrowArgs) -> Result<(), Failure> {
     let method = parse_method(&a.model.method)?;
     let solver = solver(method, a.model.rtol)?;
     let arm = compiled_arm(&model)?;
-    let th = simulate(&model, arm, &model.schedule, &solver, Detail::Summary)
+    if let Some(dir) = &a.out {
+        // Refuse an unusable --out before the work, not after it.
+        std::fs::create_dir_all(dir)
+            .map_err(|e| Failure::Input(format!("--out {}: {e}", dir.display())))?;
+    }
+    // The summary reports work and energies, so the motion is always kept and analysed.
+    let detail = Detail::Trajectory {
+        per_interval: a.per_interval as usize,
+    };
+    let th = simulate(&model, arm.clone(), &model.schedule, &solver, detail)
         .map_err(|e| Failure::Internal(format!("{}: the throw failed: {e}", path.display())))?;
+    let an = analyse(&model, &arm, &th)
+        .map_err(|e| Failure::Internal(format!("{}: {e}", path.display())))?;
+    let at = an.at_release();
+    let json = throw_json(&path, &model, &th, &at, method, a.model.rtol)?;
     if a.json {
-        let mut v = serde_json::to_value(&th).map_err(|e| Failure::Internal(e.to_string()))?;
-        let extra = serde_json::json!({
-            "spec": path.display().to_string(),
-            "method": format!("{method:?}"),
-            "rtol": a.model.rtol,
-            "joints": model.segments.iter().map(|s| s.joint.name.clone()).collect::<Vec<_>>(),
-            "muscles": model.muscles.iter().map(|m| m.name.clone()).collect::<Vec<_>>(),
-            "schedule": schedule_text(&model),
-        });
-        if let (Some(o), Some(e)) = (v.as_object_mut(), extra.as_object()) {
-            o.extend(e.clone());
-        }
-        println!("{v}");
+        println!("{json}");
     } else {
-        print!("{}", throw_summary(&path, &model, &th, method, a.model.rtol));
+        print!(
+            "{}",
+            throw_summary(&path, &model, &th, method, a.model.rtol)
+        );
+        print!("{}", release_analysis_text(&model, &at));
+    }
+    if let Some(dir) = &a.out {
+        let written = write_out(dir, &model, &an, &json)?;
+        let list: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+        // With --json, stdout carries only the JSON object.
+        if a.json {
+            eprintln!("wrote {}", list.join(", "));
+        } else {
+            println!("  wrote       {}", list.join("\n              "));
+        }
     }
     Ok(())
+}
+
+/// The `--json` object: the throw, the run's settings, and the analyses at release.
+pub fn throw_json(
+    path: &Path,
+    model: &Model,
+    th: &Throw,
+    at: &ReleaseSummary,
+    method: Method,
+    rtol: f64,
+) -> Result<serde_json::Value, Failure> {
+    let internal = |e: serde_json::Error| Failure::Internal(e.to_string());
+    let mut v = serde_json::to_value(th).map_err(internal)?;
+    let extra = serde_json::json!({
+        "spec": path.display().to_string(),
+        "method": format!("{method:?}"),
+        "rtol": rtol,
+        "joints": model.segments.iter().map(|s| s.joint.name.clone()).collect::<Vec<_>>(),
+        "muscles": model.muscles.iter().map(|m| m.name.clone()).collect::<Vec<_>>(),
+        "schedule": schedule_text(model),
+        "muscle_work": at.muscle_work,
+        "segments_at_release": at.segments,
+        "endpoint_speeds": at.endpoint_speeds,
+        "energy_gain_j": at.energy_gain_j,
+        "viscous_work_j": at.viscous_work_j,
+    });
+    if let (Some(o), Some(e)) = (v.as_object_mut(), extra.as_object()) {
+        o.extend(e.clone());
+    }
+    Ok(v)
+}
+
+/// Work per muscle and Table R2-2's quantities per segment, at release.
+pub fn release_analysis_text(m: &Model, at: &ReleaseSummary) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(s, "  work up to release (J)  positive  negative       net");
+    for (w, mu) in at.muscle_work.iter().zip(&m.muscles) {
+        let _ = writeln!(
+            s,
+            "              {:<4} {:<10} {:>8.2}  {:>8.2}  {:>8.2}",
+            w.muscle, m.segments[mu.joint].joint.name, w.positive_j, w.negative_j, w.net_j
+        );
+    }
+    let _ = writeln!(
+        s,
+        "  energy      gained {:.2} J up to release; viscosity took {:.2} J",
+        at.energy_gain_j, -at.viscous_work_j
+    );
+    let _ = writeln!(
+        s,
+        "  at release  segment     CM x, y (m)      CM vx, vy (m/s)   ang vel  energy (J): total  transl   rot  kinetic potential"
+    );
+    for g in &at.segments {
+        let _ = writeln!(
+            s,
+            "              {:<10} ({:+.3}, {:+.3})  ({:+6.3}, {:+6.3})  {:>+6.2}  {:>18.3} {:>7.3} {:>5.3} {:>8.3} {:>9.3}",
+            g.segment,
+            g.cm_position_m[0],
+            g.cm_position_m[1],
+            g.cm_velocity_m_s[0],
+            g.cm_velocity_m_s[1],
+            g.angular_velocity_rad_s,
+            g.total_j,
+            g.translational_ke_j,
+            g.rotational_ke_j,
+            g.kinetic_j,
+            g.potential_j
+        );
+    }
+    let speeds: Vec<String> = at
+        .endpoint_speeds
+        .iter()
+        .map(|e| format!("{} {:.2}", e.endpoint, e.speed_m_s))
+        .collect();
+    let _ = writeln!(s, "  speed (m/s) {}", speeds.join(", "));
+    s
+}
+
+/// `--out DIR`: the per-sample CSV, the JSON summary and the figures.
+fn write_out(
+    dir: &Path,
+    model: &Model,
+    an: &Analysis,
+    json: &serde_json::Value,
+) -> Result<Vec<PathBuf>, Failure> {
+    let io = |p: &Path, e: std::io::Error| {
+        Failure::Input(format!("--out {}: {}: {e}", dir.display(), p.display()))
+    };
+    std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+    let csv = dir.join("trajectory.csv");
+    let file = std::fs::File::create(&csv).map_err(|e| io(&csv, e))?;
+    an.write_csv(std::io::BufWriter::new(file), an.samples_per_interval)
+        .map_err(|e| io(&csv, e))?;
+    let summary = dir.join("summary.json");
+    let text = serde_json::to_string_pretty(json).map_err(|e| Failure::Internal(e.to_string()))?;
+    std::fs::write(&summary, text + "\n").map_err(|e| io(&summary, e))?;
+    let mut written = vec![csv, summary];
+    let figures = crate::plots::Figures::new(model, an)
+        .write(dir)
+        .map_err(|e| Failure::Internal(format!("--out {}: a figure failed: {e}", dir.display())))?;
+    written.extend(figures);
+    Ok(written)
 }
 
 fn schedule_text(m: &Model) -> Vec<String> {
@@ -279,7 +402,15 @@ fn schedule_text(m: &Model) -> Vec<String> {
                     None => format!("from {:.3} s", a.on_s),
                 })
                 .collect();
-            format!("{} {}", mu.name, if acts.is_empty() { "off".into() } else { acts.join(", ") })
+            format!(
+                "{} {}",
+                mu.name,
+                if acts.is_empty() {
+                    "off".into()
+                } else {
+                    acts.join(", ")
+                }
+            )
         })
         .collect()
 }
@@ -304,7 +435,10 @@ pub fn throw_summary(path: &Path, m: &Model, th: &Throw, method: Method, rtol: f
     let _ = writeln!(
         s,
         "  ball        {:.3} m/s at {:.2} deg, from ({:.3}, {:.3}) m",
-        th.release_speed_m_s, th.release_angle_deg, th.release_position_m[0], th.release_position_m[1]
+        th.release_speed_m_s,
+        th.release_angle_deg,
+        th.release_position_m[0],
+        th.release_position_m[1]
     );
     let _ = writeln!(s, "  at release  joint       angle (rad)  velocity (rad/s)");
     for (j, seg) in m.segments.iter().enumerate() {
@@ -323,9 +457,16 @@ pub fn throw_summary(path: &Path, m: &Model, th: &Throw, method: Method, rtol: f
         );
     }
     if th.acceptable {
-        let _ = writeln!(s, "  acceptable  yes: no Table M3 limit passed before release");
+        let _ = writeln!(
+            s,
+            "  acceptable  yes: no Table M3 limit passed before release"
+        );
     } else {
-        let _ = writeln!(s, "  acceptable  NO: {} limit(s) passed before release", th.violations.len());
+        let _ = writeln!(
+            s,
+            "  acceptable  NO: {} limit(s) passed before release",
+            th.violations.len()
+        );
         for v in &th.violations {
             let _ = writeln!(s, "              {v}");
         }

@@ -8,8 +8,11 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod bench;
 mod cli;
 mod experiments;
+mod optimize;
+mod plots;
 mod protocols;
 mod reproduce;
 
@@ -41,7 +44,7 @@ enum Command {
     /// Run the thesis's experiments and print them beside the thesis's figures.
     Reproduce(protocols::ReproduceArgs),
     /// Search activation times (and spec numbers) for the longest acceptable throw.
-    Optimize(cli::NotYet),
+    Optimize(optimize::OptimizeArgs),
     /// Print the generated equations of motion compiled into this binary.
     Codegen {
         /// Generate from this spec instead of printing the compiled code.
@@ -49,7 +52,7 @@ enum Command {
         spec: Option<PathBuf>,
     },
     /// Time a batch of throws and report throws per second with the range error.
-    Bench(cli::NotYet),
+    Bench(bench::BenchArgs),
 }
 
 fn main() -> ExitCode {
@@ -61,8 +64,8 @@ fn main() -> ExitCode {
         Command::Batch(a) => experiments::batch(&a),
         Command::Merge(a) => experiments::merge(&a),
         Command::Reproduce(a) => protocols::reproduce(&a),
-        Command::Optimize(_) => cli::not_yet("optimize", "Experiments: an optimiser"),
-        Command::Bench(_) => cli::not_yet("bench", "Throws per second"),
+        Command::Optimize(a) => optimize::optimize(&a),
+        Command::Bench(a) => bench::bench(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -35,14 +35,18 @@ impl Runner {
 
     /// Run (or resume) a plan into `<out>/<chapter>/<name>.csv`; return its summary and rows.
     fn run(&self, chapter: &str, plan: &Plan) -> Result<(Summary, Vec<Row>), Failure> {
-        let csv = self.out.join(chapter).join(format!("{}.csv", plan.experiment.name));
+        let csv = self
+            .out
+            .join(chapter)
+            .join(format!("{}.csv", plan.experiment.name));
         let opts = RunOptions {
             threads: self.threads,
             shard: None,
             progress: Self::progress(),
         };
         let summary = batch::run(plan, &csv, &opts).map_err(|e| Failure::Input(e.to_string()))?;
-        let text = std::fs::read_to_string(&csv).map_err(|e| Failure::Internal(format!("{}: {e}", csv.display())))?;
+        let text = std::fs::read_to_string(&csv)
+            .map_err(|e| Failure::Internal(format!("{}: {e}", csv.display())))?;
         let rows = text
             .lines()
             .skip(1)
@@ -76,7 +80,14 @@ fn inputs(plan: &Plan, values: &[f64], only: &[&str]) -> String {
         .iter()
         .zip(values)
         .filter(|(n, _)| only.is_empty() || only.contains(&n.as_str()))
-        .map(|(n, v)| format!("{}={v:.3}", n.trim_end_matches("_s").replace(".on", "").replace(".off", " off")))
+        .map(|(n, v)| {
+            format!(
+                "{}={v:.3}",
+                n.trim_end_matches("_s")
+                    .replace(".on", "")
+                    .replace(".off", " off")
+            )
+        })
         .collect::<Vec<_>>()
         .join(" ")
 }
@@ -88,7 +99,14 @@ fn thesis_inputs(plan: &Plan) -> String {
         .map(|t| {
             t.best_inputs
                 .iter()
-                .map(|(n, v)| format!("{}={v:.3}", n.trim_end_matches("_s").replace(".on", "").replace(".off", " off")))
+                .map(|(n, v)| {
+                    format!(
+                        "{}={v:.3}",
+                        n.trim_end_matches("_s")
+                            .replace(".on", "")
+                            .replace(".off", " off")
+                    )
+                })
                 .collect::<Vec<_>>()
                 .join(" ")
         })
@@ -117,7 +135,10 @@ fn best_line(plan: &Plan, s: &Summary, only: &[&str]) -> String {
 pub fn chapter3(r: &Runner) -> Result<String, Failure> {
     let mut out = String::new();
     let _ = writeln!(out, "Chapter 3, Stage I, Part 1: the nine batches of Table M1-1 (agonist onsets 0.020-0.340 s by 20 ms, 4,913 throws each)");
-    let _ = writeln!(out, "  batch    acceptable  best acceptable throw (ours)                        thesis's best");
+    let _ = writeln!(
+        out,
+        "  batch    acceptable  best acceptable throw (ours)                        thesis's best"
+    );
     let mut bests = Vec::new();
     for b in ["SHORT", "MEDIUM", "LONG"] {
         for k in 1..=3 {
@@ -156,7 +177,8 @@ pub fn chapter3(r: &Runner) -> Result<String, Failure> {
             })
             .collect();
         exp.thesis = None;
-        let refined = Plan::new(exp, &experiments_dir().join("chapter3")).map_err(|e| Failure::Input(e.to_string()))?;
+        let refined = Plan::new(exp, &experiments_dir().join("chapter3"))
+            .map_err(|e| Failure::Input(e.to_string()))?;
         let (rs, _) = r.run("chapter3", &refined)?;
         let _ = writeln!(out, "  {name:<8} {}", best_line(&refined, &rs, &[]));
         if let Some((_, v, range, _)) = &rs.best {
@@ -173,7 +195,10 @@ pub fn chapter3(r: &Runner) -> Result<String, Failure> {
         );
     }
     let _ = writeln!(out, "\nStage II");
-    let _ = writeln!(out, "  batch                 throws  acceptable  best acceptable throw (ours)   |  thesis");
+    let _ = writeln!(
+        out,
+        "  batch                 throws  acceptable  best acceptable throw (ours)   |  thesis"
+    );
     for name in ["stage2_antagonists", "FINE1", "agonists_216", "final_2187"] {
         let (plan, s, _) = r.file("chapter3", name)?;
         let _ = writeln!(
@@ -191,8 +216,15 @@ pub fn chapter3(r: &Runner) -> Result<String, Failure> {
         );
     }
     let (plan, s, rows) = r.file("chapter3", "R1-1")?;
-    let acc: Vec<f64> = rows.iter().filter_map(|row| range_of(&row.outcome)).collect();
-    let (lo, hi) = acc.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    let acc: Vec<f64> = rows
+        .iter()
+        .filter_map(|row| range_of(&row.outcome))
+        .collect();
+    let (lo, hi) = acc
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
     let _ = writeln!(out, "\nTable R1-1: {} sub-optimal throws", s.total);
     let _ = writeln!(
         out,
@@ -217,10 +249,17 @@ pub fn chapter4(r: &Runner) -> Result<String, Failure> {
     let (plan, _, rows) = r.file("chapter4", "M2-1")?;
     let thesis = plan.experiment.thesis.clone().unwrap_or_default();
     let _ = writeln!(out, "Chapter 4, Table R2-1: the optimal throw with the shoulder flexor on again late and the extensor off");
-    let _ = writeln!(out, "  SF on   SE off   range (ours)   thesis    difference");
+    let _ = writeln!(
+        out,
+        "  SF on   SE off   range (ours)   thesis    difference"
+    );
     for (k, row) in rows.iter().enumerate() {
         let ours = match &row.outcome {
-            Outcome::Done { range_m, acceptable, .. } => format!("{range_m:8.3} m{}", if *acceptable { " " } else { "*" }),
+            Outcome::Done {
+                range_m,
+                acceptable,
+                ..
+            } => format!("{range_m:8.3} m{}", if *acceptable { " " } else { "*" }),
             Outcome::Failed(e) => format!("failed: {e}"),
         };
         let t = thesis.ranges_m.get(k).copied();
@@ -236,11 +275,23 @@ pub fn chapter4(r: &Runner) -> Result<String, Failure> {
             t.map_or("-".into(), |t| format!("{t:.3} m"))
         );
     }
-    let _ = writeln!(out, "  (* = unacceptable: a Table M3 limit passed before release)");
+    let _ = writeln!(
+        out,
+        "  (* = unacceptable: a Table M3 limit passed before release)"
+    );
     let (plan, s, _) = r.file("chapter4", "M2-2")?;
-    let _ = writeln!(out, "\nChapter 4, Table M2-2: the sub-optimal throw with late proximal antagonism ({} throws)", s.total);
+    let _ = writeln!(
+        out,
+        "\nChapter 4, Table M2-2: the sub-optimal throw with late proximal antagonism ({} throws)",
+        s.total
+    );
     let _ = writeln!(out, "  ours:   {}", best_line(&plan, &s, &[]));
-    let _ = writeln!(out, "  thesis: {} {}", thesis_range(&plan), thesis_inputs(&plan));
+    let _ = writeln!(
+        out,
+        "  thesis: {} {}",
+        thesis_range(&plan),
+        thesis_inputs(&plan)
+    );
     Ok(out)
 }
 
@@ -260,8 +311,17 @@ pub fn chapter5(r: &Runner) -> Result<String, Failure> {
                     .iter()
                     .filter(|r| r.values[0] == *level)
                     .filter_map(|r| range_of(&r.outcome).map(|x| (x, &r.values)))
-                    .fold(None::<(f64, &Vec<f64>)>, |b, (x, v)| if b.is_none_or(|b| x > b.0) { Some((x, v)) } else { b });
-                let cell = thesis_cells.get(li).and_then(|c| c.split_once(": ")).map_or("", |c| c.1);
+                    .fold(None::<(f64, &Vec<f64>)>, |b, (x, v)| {
+                        if b.is_none_or(|b| x > b.0) {
+                            Some((x, v))
+                        } else {
+                            b
+                        }
+                    });
+                let cell = thesis_cells
+                    .get(li)
+                    .and_then(|c| c.split_once(": "))
+                    .map_or("", |c| c.1);
                 let _ = match best {
                     Some((x, v)) => writeln!(
                         out,
@@ -271,7 +331,11 @@ pub fn chapter5(r: &Runner) -> Result<String, Failure> {
                         v[2],
                         v[3]
                     ),
-                    None => writeln!(out, "        {:+5.0} %   no acceptable throw            | {cell}", (level - 1.0) * 100.0),
+                    None => writeln!(
+                        out,
+                        "        {:+5.0} %   no acceptable throw            | {cell}",
+                        (level - 1.0) * 100.0
+                    ),
                 };
             }
         }
@@ -305,6 +369,8 @@ pub struct ReproduceArgs {
     /// Threads (default: all cores).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    #[command(flatten)]
+    pub throws: crate::reproduce::ThrowsOptions,
 }
 
 pub fn reproduce(a: &ReproduceArgs) -> Result<(), Failure> {
@@ -319,7 +385,7 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<(), Failure> {
     };
     for (i, w) in parts.iter().enumerate() {
         let text = match w {
-            What::Throws => crate::reproduce::throws(&r)?,
+            What::Throws => crate::reproduce::throws(&r, &a.throws)?,
             What::Chapter3 => chapter3(&r)?,
             What::Chapter4 => chapter4(&r)?,
             What::Chapter5 => chapter5(&r)?,

@@ -1,10 +1,685 @@
 //! `throwsim reproduce throws`: the thesis's single throws beside its figures.
+//!
+//! The throws and every number the thesis reports about them are data, in
+//! experiments/thesis_throws.ron (compiled in, so the binary needs no checkout), each
+//! number with the table or passage it comes from. Each throw's schedule replaces the
+//! spec's; the spec is the bundled arm or `--spec`, run on the compiled equations when its
+//! structure is theirs and on the hand-written reference model (every convention at run
+//! time, finite-difference Jacobians) when it is not, or with `--reference`.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use model_spec::{ArmSpec, Model, ScheduleEntry};
+use rosenbrock::{Method, Rosenbrock};
+use runtime::analysis::{analyse, Analysis};
+use runtime::arm::ArmDynamics;
+use runtime::generated::arm::Arm;
+use runtime::kinematics::projectile_range;
+use runtime::reference::ReferenceArm;
+use runtime::throw::{simulate, Detail, Throw};
+use serde::Deserialize;
 
 use crate::cli::Failure;
 use crate::protocols::Runner;
 
-pub fn throws(_r: &Runner) -> Result<String, Failure> {
-    Err(Failure::Internal(
-        "`throwsim reproduce throws` is not built yet; chapter3, chapter4 and chapter5 are".into(),
-    ))
+/// The thesis's throws and reported values.
+pub const THESIS_THROWS: &str = include_str!("../experiments/thesis_throws.ron");
+pub const THESIS_THROWS_PATH: &str = "experiments/thesis_throws.ron";
+
+/// Options of `throwsim reproduce throws`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ThrowsOptions {
+    /// (throws) The arm spec to run the throws on, e.g. a convention variant from
+    /// model-spec/variants/. Default: the bundled arm.
+    #[arg(long)]
+    pub spec: Option<PathBuf>,
+    /// (throws) Run on the hand-written reference model even when the compiled
+    /// equations fit the spec's structure.
+    #[arg(long)]
+    pub reference: bool,
+    /// (throws) The release: the sample of greatest range (the thesis's rule) or the
+    /// first local maximum of the range on the 1 ms grid (untested by the thesis).
+    #[arg(long, value_enum, default_value = "greatest")]
+    pub release: ReleaseRule,
+    /// (throws) Relative tolerance of the integrator (absolute: rtol/100).
+    #[arg(long, default_value_t = 1e-10)]
+    pub rtol: f64,
+    /// (throws) Samples per 1 ms for the analyses (work is a quadrature on this grid).
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub per_interval: u32,
+}
+
+impl Default for ThrowsOptions {
+    fn default() -> Self {
+        ThrowsOptions {
+            spec: None,
+            reference: false,
+            release: ReleaseRule::Greatest,
+            rtol: 1e-10,
+            per_interval: 10,
+        }
+    }
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ReleaseRule {
+    /// The sample of greatest range up to the end of the throw.
+    Greatest,
+    /// The first sample whose range is at least the previous one's and more than the
+    /// next one's.
+    FirstLocalMax,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ThesisThrows {
+    throws: Vec<ThesisThrow>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ThesisThrow {
+    name: String,
+    description: String,
+    schedule_source: String,
+    /// Throws of one table are also printed together.
+    #[serde(default)]
+    table: Option<String>,
+    schedule: Vec<ScheduleEntry>,
+    reported: Vec<Reported>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Reported {
+    quantity: Quantity,
+    value: f64,
+    source: String,
+}
+
+/// What the thesis reports; segment, joint and muscle names as in the spec.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+enum Quantity {
+    RangeM,
+    ReleaseTimeS,
+    ReleaseSpeedMS,
+    ReleaseAngleDeg,
+    JointVelocityRadS(String),
+    SegmentAngularVelocityRadS(String),
+    PositiveWorkJ(String),
+    PeakTorqueTimeS(String),
+    CmXM(String),
+    CmYM(String),
+    CmVxMS(String),
+    CmVyMS(String),
+    TotalEnergyJ(String),
+    TranslationalKeJ(String),
+    RotationalKeJ(String),
+    PotentialEnergyJ(String),
+}
+
+impl Quantity {
+    fn label(&self) -> String {
+        match self {
+            Quantity::RangeM => "range (m)".into(),
+            Quantity::ReleaseTimeS => "release time (s)".into(),
+            Quantity::ReleaseSpeedMS => "release speed (m/s)".into(),
+            Quantity::ReleaseAngleDeg => "release angle (deg)".into(),
+            Quantity::JointVelocityRadS(j) => format!("{j} joint velocity (rad/s)"),
+            Quantity::SegmentAngularVelocityRadS(s) => format!("{s} segment ang. vel. (rad/s)"),
+            Quantity::PositiveWorkJ(m) => format!("{m} positive work (J)"),
+            Quantity::PeakTorqueTimeS(m) => format!("{m} peak torque time (s)"),
+            Quantity::CmXM(s) => format!("{s} CM x (m)"),
+            Quantity::CmYM(s) => format!("{s} CM y (m)"),
+            Quantity::CmVxMS(s) => format!("{s} CM vx (m/s)"),
+            Quantity::CmVyMS(s) => format!("{s} CM vy (m/s)"),
+            Quantity::TotalEnergyJ(s) => format!("{s} total energy (J)"),
+            Quantity::TranslationalKeJ(s) => format!("{s} translational KE (J)"),
+            Quantity::RotationalKeJ(s) => format!("{s} rotational KE (J)"),
+            Quantity::PotentialEnergyJ(s) => format!("{s} potential energy (J)"),
+        }
+    }
+}
+
+fn parse_thesis_throws() -> Result<ThesisThrows, Failure> {
+    ron::Options::default()
+        .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
+        .from_str(THESIS_THROWS)
+        .map_err(|e| Failure::Internal(format!("{THESIS_THROWS_PATH}: {e}")))
+}
+
+/// One simulated throw, read at its release.
+struct Ours {
+    model: Model,
+    throw: Throw,
+    analysis: Analysis,
+    /// The release sample under the chosen rule.
+    k: usize,
+    range_m: f64,
+    /// Limits passed before release (names).
+    violations: Vec<String>,
+    release_at_end: bool,
+    /// The first run's integration failed at .0 (s); this one ends at .1 (s).
+    stopped_early: Option<(f64, f64)>,
+}
+
+impl Ours {
+    fn value(&self, q: &Quantity) -> Result<f64, String> {
+        let a = &self.analysis;
+        let k = self.k;
+        let ball = a.endpoints.last().ok_or("no ball")?;
+        let v = ball.velocity_m_s[k];
+        let seg = |name: &str| {
+            a.segments
+                .iter()
+                .find(|s| s.name == name)
+                .ok_or_else(|| format!("no segment named {name:?}"))
+        };
+        let muscle = |name: &str| {
+            a.muscles
+                .iter()
+                .find(|m| m.name == name)
+                .ok_or_else(|| format!("no muscle named {name:?}"))
+        };
+        Ok(match q {
+            Quantity::RangeM => self.range_m,
+            Quantity::ReleaseTimeS => a.times_s[k],
+            Quantity::ReleaseSpeedMS => v[0].hypot(v[1]),
+            Quantity::ReleaseAngleDeg => v[1].atan2(v[0]).to_degrees(),
+            Quantity::JointVelocityRadS(j) => {
+                a.joints
+                    .iter()
+                    .find(|x| x.name == *j)
+                    .ok_or_else(|| format!("no joint named {j:?}"))?
+                    .velocity_rad_s[k]
+            }
+            Quantity::SegmentAngularVelocityRadS(s) => seg(s)?.angular_velocity_rad_s[k],
+            Quantity::PositiveWorkJ(m) => muscle(m)?.positive_work_j[k],
+            Quantity::PeakTorqueTimeS(m) => {
+                let mu = muscle(m)?;
+                let mut best = (0.0, 0.0);
+                for i in 0..=k {
+                    if mu.torque_nm[i].abs() > best.0 {
+                        best = (mu.torque_nm[i].abs(), a.times_s[i]);
+                    }
+                }
+                best.1
+            }
+            Quantity::CmXM(s) => seg(s)?.cm_position_m[k][0],
+            Quantity::CmYM(s) => seg(s)?.cm_position_m[k][1],
+            Quantity::CmVxMS(s) => seg(s)?.cm_velocity_m_s[k][0],
+            Quantity::CmVyMS(s) => seg(s)?.cm_velocity_m_s[k][1],
+            Quantity::TotalEnergyJ(s) => seg(s)?.energy_j[k],
+            Quantity::TranslationalKeJ(s) => seg(s)?.translational_ke_j[k],
+            Quantity::RotationalKeJ(s) => seg(s)?.rotational_ke_j[k],
+            Quantity::PotentialEnergyJ(s) => seg(s)?.potential_j[k],
+        })
+    }
+}
+
+/// The range at every release candidate (every `samples_per_interval`-th sample).
+fn candidate_ranges(model: &Model, a: &Analysis) -> Vec<(usize, f64)> {
+    let ball = a.endpoints.last().expect("the ball is an endpoint");
+    (0..a.len())
+        .step_by(a.samples_per_interval.max(1))
+        .map(|k| {
+            (
+                k,
+                projectile_range(
+                    ball.position_m[k],
+                    ball.velocity_m_s[k],
+                    model.gravity_m_s2,
+                    model.landing_plane_below_shoulder_m,
+                ),
+            )
+        })
+        .collect()
+}
+
+/// The Table M3 limits passed at any sample up to `k`, as throw.rs checks them.
+fn limits_passed(model: &Model, a: &Analysis, k: usize) -> Vec<String> {
+    let mut out = Vec::new();
+    for (j, s) in model.segments.iter().enumerate() {
+        let th = &a.joints[j].angle_rad[..=k];
+        if th.iter().any(|&x| x < s.joint.min_angle_rad) {
+            out.push(format!("{} min_angle_rad", s.joint.name));
+        }
+        if th.iter().any(|&x| x > s.joint.max_angle_rad) {
+            out.push(format!("{} max_angle_rad", s.joint.name));
+        }
+    }
+    for (i, mu) in model.muscles.iter().enumerate() {
+        if a.muscles[i].torque_nm[..=k]
+            .iter()
+            .any(|x| x.abs() > mu.torque_limit_nm)
+        {
+            out.push(format!("{} torque_limit_nm", mu.name));
+        }
+    }
+    out
+}
+
+/// Why a throw could not be simulated: the integrator gave up at `time_s`, or something
+/// else went wrong.
+enum SimFailure {
+    Integration { time_s: f64, reason: String },
+    Other(String),
+}
+
+fn simulate_and_analyse<D: ArmDynamics + Clone>(
+    model: &Model,
+    arm: D,
+    solver: &Rosenbrock,
+    per: usize,
+) -> Result<(Throw, Analysis), SimFailure> {
+    let th = simulate(
+        model,
+        arm.clone(),
+        &model.schedule,
+        solver,
+        Detail::Trajectory { per_interval: per },
+    )
+    .map_err(|e| SimFailure::Integration {
+        time_s: e.time_s,
+        reason: e.reason,
+    })?;
+    let a = analyse(model, &arm, &th).map_err(|e| SimFailure::Other(e.to_string()))?;
+    Ok((th, a))
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Dynamics {
+    Generated,
+    Reference,
+}
+
+fn run_throw(
+    spec: &ArmSpec,
+    path: &Path,
+    t: &ThesisThrow,
+    dynamics: Dynamics,
+    solver: &Rosenbrock,
+    opts: &ThrowsOptions,
+) -> Result<Ours, Failure> {
+    let mut spec = spec.clone();
+    spec.schedule = t.schedule.clone();
+    let per = opts.per_interval as usize;
+    let mut stopped_early = None;
+    // A throw whose integration fails (some convention variants grow too stiff late in
+    // the throw, after the ball has gone) is run again up to 2 ms before the failure, and
+    // says so: its release is then sought only up to there.
+    let (model, throw, analysis) = loop {
+        let model = model_spec::check(&spec, path)
+            .map_err(|e| Failure::Input(format!("{THESIS_THROWS_PATH}, throw {}: {e}", t.name)))?;
+        let result = match dynamics {
+            Dynamics::Generated => {
+                let arm = Arm::from_model(&model).map_err(|e| Failure::Input(e.to_string()))?;
+                simulate_and_analyse(&model, arm, solver, per)
+            }
+            Dynamics::Reference => {
+                let arm = ReferenceArm::new(&model)
+                    .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?;
+                simulate_and_analyse(&model, arm, solver, per)
+            }
+        };
+        match result {
+            Ok((th, a)) => break (model, th, a),
+            Err(SimFailure::Integration { time_s, reason }) if stopped_early.is_none() => {
+                let dt = model.sample_interval_s;
+                let end = ((time_s - 0.002) / dt).floor() * dt;
+                if end < 10.0 * dt {
+                    return Err(Failure::Internal(format!("throw {}: {reason}", t.name)));
+                }
+                stopped_early = Some((time_s, end));
+                spec.throw.end_time_s = end;
+            }
+            Err(SimFailure::Integration { reason, .. }) | Err(SimFailure::Other(reason)) => {
+                return Err(Failure::Internal(format!("throw {}: {reason}", t.name)))
+            }
+        }
+    };
+    let ranges = candidate_ranges(&model, &analysis);
+    let last = ranges.len() - 1;
+    let pick = match opts.release {
+        ReleaseRule::Greatest => ranges
+            .iter()
+            .position(|&(k, _)| k == throw.release_sample)
+            .ok_or_else(|| Failure::Internal("the release is not a candidate sample".into()))?,
+        ReleaseRule::FirstLocalMax => (1..last)
+            .find(|&c| ranges[c].1 >= ranges[c - 1].1 && ranges[c].1 > ranges[c + 1].1)
+            .unwrap_or(last),
+    };
+    let (k, range_m) = ranges[pick];
+    let violations = match opts.release {
+        ReleaseRule::Greatest => throw.violations.iter().map(|v| v.limit.clone()).collect(),
+        ReleaseRule::FirstLocalMax => limits_passed(&model, &analysis, k),
+    };
+    Ok(Ours {
+        model,
+        throw,
+        analysis,
+        k,
+        range_m,
+        violations,
+        release_at_end: pick == last,
+        stopped_early,
+    })
+}
+
+fn reported(t: &ThesisThrow, q: &Quantity) -> Option<f64> {
+    t.reported
+        .iter()
+        .find(|r| r.quantity == *q)
+        .map(|r| r.value)
+}
+
+fn num(x: Option<f64>, prec: usize) -> String {
+    x.map_or("-".to_string(), |v| format!("{v:.prec$}"))
+}
+
+fn diff(thesis: Option<f64>, ours: f64, prec: usize) -> String {
+    thesis.map_or("".to_string(), |t| format!("{:+.prec$}", ours - t))
+}
+
+/// A short name for a source: up to its first explanatory remark.
+fn short_source(s: &str) -> &str {
+    let cut = [" (", ";", ":"]
+        .iter()
+        .filter_map(|p| s.find(p))
+        .min()
+        .unwrap_or(s.len());
+    &s[..cut]
+}
+
+pub fn throws(r: &Runner, opts: &ThrowsOptions) -> Result<String, Failure> {
+    let _ = r; // single throws need no batch folder or thread pool
+    let started = std::time::Instant::now();
+    let data = parse_thesis_throws()?;
+    let (path, spec) = match &opts.spec {
+        Some(p) => {
+            let (s, _) = model_spec::load_file(p)?;
+            (p.clone(), s)
+        }
+        None => {
+            let p = PathBuf::from(model_spec::BUNDLED_ARM_PATH);
+            let (s, _) = model_spec::load_str(model_spec::BUNDLED_ARM, &p)?;
+            (p, s)
+        }
+    };
+    let base = model_spec::check(&spec, &path)?;
+    let dynamics =
+        if opts.reference || base.structure().fingerprint() != runtime::generated::arm::STRUCTURE {
+            Dynamics::Reference
+        } else {
+            Dynamics::Generated
+        };
+    let solver = crate::cli::solver(Method::Rodas5P, opts.rtol)?;
+
+    let mut results = Vec::with_capacity(data.throws.len());
+    for t in &data.throws {
+        results.push(run_throw(&spec, &path, t, dynamics, &solver, opts)?);
+    }
+
+    let mut out = String::new();
+    let c = &base.conventions;
+    let _ = writeln!(
+        out,
+        "The thesis's single throws ({THESIS_THROWS_PATH}) on {} ({:?} torque-angle frame, {:?} SEC stretch, {:?} PEC, {:?} SEC factor)",
+        path.display(),
+        c.torque_angle_frame,
+        c.sec_stretch_frame,
+        c.pec_stretch,
+        c.sec_activation_factor
+    );
+    let _ = writeln!(
+        out,
+        "  equations: {}; Rodas5P, rtol {:e}; analyses on {} samples per ms; release: {}",
+        match dynamics {
+            Dynamics::Generated => "generated (compiled in)",
+            Dynamics::Reference =>
+                "hand-written reference (conventions at run time, finite-difference Jacobians)",
+        },
+        opts.rtol,
+        opts.per_interval,
+        match opts.release {
+            ReleaseRule::Greatest => "the sample of greatest range (the thesis's rule)",
+            ReleaseRule::FirstLocalMax => "the first local maximum of the range (1 ms grid)",
+        }
+    );
+
+    // Overview.
+    let _ = writeln!(out, "\nOverview (ours − thesis in brackets)");
+    let _ = writeln!(
+        out,
+        "  {:<26} {:>15} {:>26} {:>15} {:>15}  acceptable",
+        "throw", "release (s)", "range (m)", "speed (m/s)", "angle (deg)"
+    );
+    let _ = writeln!(
+        out,
+        "  {:<26} {:>7} {:>7} {:>7} {:>7} {:>10} {:>7} {:>7} {:>7} {:>7}",
+        "", "thesis", "ours", "thesis", "ours", "", "thesis", "ours", "thesis", "ours"
+    );
+    for (t, o) in data.throws.iter().zip(&results) {
+        if t.table.is_some() && reported(t, &Quantity::ReleaseTimeS).is_none() {
+            continue; // in the table below
+        }
+        let th_range = reported(t, &Quantity::RangeM);
+        let ours_range = o.range_m;
+        let rel = th_range.map_or(String::new(), |x| {
+            format!("({:+.1}%)", 100.0 * (ours_range - x) / x)
+        });
+        let q = |q: Quantity| o.value(&q).unwrap_or(f64::NAN);
+        let _ = writeln!(
+            out,
+            "  {:<26} {:>7} {:>7.3} {:>7} {:>7.3} {:>10} {:>7} {:>7.3} {:>7} {:>7.2}  {}",
+            t.name,
+            num(reported(t, &Quantity::ReleaseTimeS), 3),
+            q(Quantity::ReleaseTimeS),
+            num(th_range, 3),
+            ours_range,
+            rel,
+            num(reported(t, &Quantity::ReleaseSpeedMS), 3),
+            q(Quantity::ReleaseSpeedMS),
+            num(reported(t, &Quantity::ReleaseAngleDeg), 2),
+            q(Quantity::ReleaseAngleDeg),
+            acceptable_text(o)
+        );
+    }
+
+    // Tables of throws (R2-1).
+    let mut tables: Vec<&str> = data
+        .throws
+        .iter()
+        .filter_map(|t| t.table.as_deref())
+        .collect();
+    tables.dedup();
+    for table in tables {
+        let _ = writeln!(
+            out,
+            "\nTable {table}: the optimal throw with the shoulder flexor on again and the shoulder extensor off late"
+        );
+        let _ = writeln!(
+            out,
+            "  {:>9} {:>10} {:>11} {:>9} {:>9} {:>8}  {:>11}  acceptable",
+            "SF on (s)",
+            "SE off (s)",
+            "thesis (m)",
+            "ours (m)",
+            "diff (m)",
+            "diff %",
+            "release (s)"
+        );
+        let mut sum_abs = 0.0;
+        let mut count = 0;
+        for (t, o) in data.throws.iter().zip(&results) {
+            if t.table.as_deref() != Some(table) {
+                continue;
+            }
+            let on = |m: &str, second: bool| {
+                let acts: Vec<&ScheduleEntry> =
+                    t.schedule.iter().filter(|e| e.muscle == m).collect();
+                if second {
+                    acts.iter().map(|e| e.on_s).fold(f64::NAN, f64::max)
+                } else {
+                    acts.iter().filter_map(|e| e.off_s).fold(f64::NAN, f64::max)
+                }
+            };
+            let thesis = reported(t, &Quantity::RangeM);
+            let d = thesis.map(|x| o.range_m - x);
+            if let Some(d) = d {
+                sum_abs += d.abs();
+                count += 1;
+            }
+            let _ = writeln!(
+                out,
+                "  {:>9.3} {:>10.3} {:>11} {:>9.3} {:>9} {:>8} {:>12.3}  {}",
+                on("SF", true),
+                on("SE", false),
+                num(thesis, 3),
+                o.range_m,
+                d.map_or(String::new(), |d| format!("{d:+.3}")),
+                match (d, thesis) {
+                    (Some(d), Some(x)) => format!("{:+.1}", 100.0 * d / x),
+                    _ => String::new(),
+                },
+                o.analysis.times_s[o.k],
+                acceptable_text(o)
+            );
+        }
+        if count > 0 {
+            let _ = writeln!(
+                out,
+                "  mean |diff| {:.3} m over {count} rows",
+                sum_abs / count as f64
+            );
+        }
+    }
+
+    // Every reported number.
+    for (t, o) in data.throws.iter().zip(&results) {
+        if t.reported.len() <= 1 {
+            continue;
+        }
+        let _ = writeln!(
+            out,
+            "\n{}: {} (schedule: {})",
+            t.name, t.description, t.schedule_source
+        );
+        let _ = writeln!(
+            out,
+            "  {:<36} {:>9} {:>9} {:>9}  source",
+            "quantity", "thesis", "ours", "diff"
+        );
+        for rep in &t.reported {
+            let ours = o.value(&rep.quantity).map_err(|e| {
+                Failure::Internal(format!("{THESIS_THROWS_PATH}, throw {}: {e}", t.name))
+            })?;
+            let prec = match rep.quantity {
+                Quantity::ReleaseAngleDeg
+                | Quantity::JointVelocityRadS(_)
+                | Quantity::SegmentAngularVelocityRadS(_) => 2,
+                _ => 3,
+            };
+            let _ = writeln!(
+                out,
+                "  {:<36} {:>9.prec$} {:>9.prec$} {:>9}  {}",
+                rep.quantity.label(),
+                rep.value,
+                ours,
+                diff(Some(rep.value), ours, prec),
+                short_source(&rep.source)
+            );
+        }
+        let _ = writeln!(
+            out,
+            "  (ours: {} integrator steps; limits: {})",
+            o.throw.work.steps_accepted + o.throw.work.steps_rejected,
+            acceptable_text(o)
+        );
+    }
+    let _ = writeln!(
+        out,
+        "\n{} throws in {:.1} s; the model: {} segments, {} muscles",
+        results.len(),
+        started.elapsed().as_secs_f64(),
+        results.first().map_or(0, |o| o.model.n_segments()),
+        results.first().map_or(0, |o| o.model.n_muscles())
+    );
+    Ok(out)
+}
+
+fn acceptable_text(o: &Ours) -> String {
+    let mut s = if o.violations.is_empty() {
+        "yes".to_string()
+    } else {
+        format!("NO: {}", o.violations.join(", "))
+    };
+    if o.release_at_end {
+        s.push_str(" (release at the end of the throw)");
+    }
+    if let Some((failed, end)) = o.stopped_early {
+        let _ = write!(
+            s,
+            " (integration failed at {failed:.4} s; run again to {end:.3} s)"
+        );
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thesis_throws_parse_and_name_what_the_arm_has() {
+        let data = parse_thesis_throws().unwrap();
+        assert_eq!(data.throws.len(), 16);
+        let rows = data
+            .throws
+            .iter()
+            .filter(|t| t.table.as_deref() == Some("R2-1"))
+            .count();
+        assert_eq!(rows, 12);
+        let (spec, _) = model_spec::load_str(
+            model_spec::BUNDLED_ARM,
+            Path::new(model_spec::BUNDLED_ARM_PATH),
+        )
+        .unwrap();
+        for t in &data.throws {
+            let mut s = spec.clone();
+            s.schedule = t.schedule.clone();
+            model_spec::check(&s, Path::new("arm.ron"))
+                .unwrap_or_else(|e| panic!("{}: {e}", t.name));
+            assert!(!t.reported.is_empty() && t.reported.iter().all(|r| !r.source.is_empty()));
+        }
+    }
+
+    #[test]
+    fn variants_differ_from_the_bundled_arm_only_in_their_conventions() {
+        let (arm, _) = model_spec::load_str(
+            model_spec::BUNDLED_ARM,
+            Path::new(model_spec::BUNDLED_ARM_PATH),
+        )
+        .unwrap();
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("model-spec/variants");
+        let mut seen = 0;
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().and_then(|e| e.to_str()) != Some("ron") {
+                continue;
+            }
+            let (mut v, _) = model_spec::load_file(&path).unwrap_or_else(|e| panic!("{e}"));
+            assert_ne!(
+                v.conventions,
+                arm.conventions,
+                "{} changes nothing",
+                path.display()
+            );
+            v.conventions = arm.conventions.clone();
+            assert_eq!(v, arm, "{} drifted from arm.ron", path.display());
+            seen += 1;
+        }
+        assert!(seen >= 5, "only {seen} variants");
+    }
 }

@@ -430,7 +430,8 @@ pub fn run(plan: &Plan, out: &Path, opts: &RunOptions) -> Result<Summary, BatchE
             std::fs::create_dir_all(dir)
                 .map_err(|e| BatchError(format!("{}: {e}", dir.display())))?;
         }
-        std::fs::write(&meta_path, &meta).map_err(|e| BatchError(format!("{}: {e}", meta_path.display())))?;
+        std::fs::write(&meta_path, &meta)
+            .map_err(|e| BatchError(format!("{}: {e}", meta_path.display())))?;
         file = File::create(out).map_err(|e| BatchError(format!("{}: {e}", out.display())))?;
         file.write_all(head.as_bytes())
             .map_err(|e| BatchError(format!("{}: {e}", out.display())))?;

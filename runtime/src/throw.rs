@@ -292,7 +292,7 @@ pub fn evaluate<D: ArmDynamics>(
     let y = traj.state(rk);
     let (pos, vel) = chain.ball(y);
 
-    // Limits, at every sample up to and including release.
+    // Limits, at every release-grid sample up to and including release.
     let mut violations: Vec<Violation> = Vec::new();
     let mut note = |limit: String, limit_value: f64, t: f64, excess: f64| match violations
         .iter_mut()
@@ -315,7 +315,10 @@ pub fn evaluate<D: ArmDynamics>(
     let nm = model.n_muscles();
     let mut out = vec![MuscleOutput::default(); nm];
     let mut peak = vec![(0.0f64, 0.0f64); nm];
-    for k in 0..=rk {
+    // On the release grid only (every `per`-th sample), as the thesis checks its 1 ms
+    // samples: a throw is judged the same whether or not finer samples were kept for
+    // the analyses, so `throw` and `batch` agree.
+    for k in (0..=rk).step_by(per) {
         let t = traj.times_s[k];
         let y = traj.state(k);
         for (j, s) in model.segments.iter().enumerate() {

@@ -64,11 +64,11 @@ fn bundled_protocol_files_expand_to_the_thesis_counts() {
         }
     }
     for (f, n) in [
-        ("chapter3/R1-1.ron", 324),                 // 4 × 9 × 9
-        ("chapter3/FINE1.ron", 36),                 // Table M1-2: 6 × 6
-        ("chapter3/agonists_216.ron", 216 * 9),     // 216 agonist combinations × 9 WE patterns
-        ("chapter3/final_2187.ron", 2187),          // 3⁷
-        ("chapter3/stage2_antagonists.ron", 3888),  // 3³ agonists × (3 × 4)² antagonists
+        ("chapter3/R1-1.ron", 324),                // 4 × 9 × 9
+        ("chapter3/FINE1.ron", 36),                // Table M1-2: 6 × 6
+        ("chapter3/agonists_216.ron", 216 * 9),    // 216 agonist combinations × 9 WE patterns
+        ("chapter3/final_2187.ron", 2187),         // 3⁷
+        ("chapter3/stage2_antagonists.ron", 3888), // 3³ agonists × (3 × 4)² antagonists
         ("chapter4/M2-1.ron", 12),
         ("chapter4/M2-2.ron", 54),
     ] {
@@ -76,7 +76,8 @@ fn bundled_protocol_files_expand_to_the_thesis_counts() {
     }
     for p in ["MMAX", "VMAX", "MXOO", "SEXM"] {
         for m in ["SE", "EE", "WF"] {
-            files.push((format!("experiments/chapter5/{p}-{m}.ron"), 11 * 729)); // 11 levels × 9³
+            files.push((format!("experiments/chapter5/{p}-{m}.ron"), 11 * 729));
+            // 11 levels × 9³
         }
     }
     for (file, count) in files {
@@ -97,7 +98,10 @@ fn results_do_not_depend_on_the_thread_count() {
     let s1 = batch::run(&p, &one, &opts(1)).unwrap();
     let s2 = batch::run(&p, &two, &opts(2)).unwrap();
     assert_eq!(std::fs::read(&one).unwrap(), std::fs::read(&two).unwrap());
-    assert_eq!((s1.acceptable, s1.best.clone()), (s2.acceptable, s2.best.clone()));
+    assert_eq!(
+        (s1.acceptable, s1.best.clone()),
+        (s2.acceptable, s2.best.clone())
+    );
     assert_eq!(s1.total, 12);
     std::fs::remove_dir_all(dir).unwrap();
 }
@@ -151,7 +155,10 @@ fn shards_merge_into_the_single_run() {
     shards.reverse(); // any order
     let merged = dir.join("merged.csv");
     assert_eq!(batch::merge(&p, &shards, &merged).unwrap(), 12);
-    assert_eq!(std::fs::read(&merged).unwrap(), std::fs::read(&whole).unwrap());
+    assert_eq!(
+        std::fs::read(&merged).unwrap(),
+        std::fs::read(&whole).unwrap()
+    );
     // A missing shard is named.
     let e = batch::merge(&p, &shards[..2], &merged).unwrap_err();
     assert!(e.to_string().contains("is in no shard"), "{e}");
@@ -180,20 +187,42 @@ fn a_failed_throw_is_recorded_and_the_batch_completes() {
     let rows: Vec<&str> = text.lines().skip(1).collect();
     assert!(rows[0].contains(",ok,"), "{}", rows[0]);
     assert!(rows[1].contains(",failed,"), "{}", rows[1]);
-    assert!(rows[2].contains("invalid inputs") && rows[2].contains("must be after its onset"), "{}", rows[2]);
+    assert!(
+        rows[2].contains("invalid inputs") && rows[2].contains("must be after its onset"),
+        "{}",
+        rows[2]
+    );
     assert!(s.failed >= 2, "{s:?}");
     std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
 fn bad_experiment_files_get_located_errors() {
-    let e = parse_experiment("Experiment(\n    name: \"x\",\n    gird: [],\n)", Path::new("bad.ron")).unwrap_err();
+    let e = parse_experiment(
+        "Experiment(\n    name: \"x\",\n    gird: [],\n)",
+        Path::new("bad.ron"),
+    )
+    .unwrap_err();
     assert!(e.to_string().starts_with("bad.ron:3:"), "{e}");
     assert!(e.to_string().contains("gird"), "{e}");
-    let exp = parse_experiment(r#"Experiment(name: "x", grid: [List(var: "XX.on_s", values: [0.1])])"#, Path::new("e.ron")).unwrap();
+    let exp = parse_experiment(
+        r#"Experiment(name: "x", grid: [List(var: "XX.on_s", values: [0.1])])"#,
+        Path::new("e.ron"),
+    )
+    .unwrap();
     let e = Plan::new(exp, Path::new(".")).unwrap_err();
-    assert_eq!(e.to_string(), "experiment \"x\": grid variable XX.on_s: no muscle named \"XX\"");
-    let exp = parse_experiment(r#"Experiment(name: "x", grid: [List(var: "SE.onset", values: [0.1])])"#, Path::new("e.ron")).unwrap();
+    assert_eq!(
+        e.to_string(),
+        "experiment \"x\": grid variable XX.on_s: no muscle named \"XX\""
+    );
+    let exp = parse_experiment(
+        r#"Experiment(name: "x", grid: [List(var: "SE.onset", values: [0.1])])"#,
+        Path::new("e.ron"),
+    )
+    .unwrap();
     let e = Plan::new(exp, Path::new(".")).unwrap_err();
-    assert_eq!(e.to_string(), "experiment \"x\": `SE.onset`: a muscle's variable is on_s, off_s or duration_s");
+    assert_eq!(
+        e.to_string(),
+        "experiment \"x\": `SE.onset`: a muscle's variable is on_s, off_s or duration_s"
+    );
 }

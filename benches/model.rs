@@ -1,0 +1,84 @@
+//! f and ∂f/∂y of the bundled arm, generated against hand-written (ns per call), and
+//! the linear algebra of one Rosenbrock step: the block solve against the dense LU.
+
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use rosenbrock::linalg::{Backend, MechanicalBlocks, Stack};
+use runtime::arm::{initial_state, ArmDynamics};
+use runtime::generated::arm::{Arm, DIM, N_JOINTS};
+use runtime::reference::ReferenceArm;
+use runtime::schedule::model_pieces;
+
+fn bench(c: &mut Criterion) {
+    let m = model_spec::load_str(model_spec::BUNDLED_ARM, Path::new("arm.ron"))
+        .unwrap()
+        .1;
+    let gen = Arm::from_model(&m).unwrap();
+    let reference = ReferenceArm::new(&m).unwrap();
+    // A state in the middle of the optimal throw's agonist phase (all muscles active).
+    let pieces = model_pieces(&m, &m.schedule);
+    let piece = pieces
+        .iter()
+        .find(|p| p.start_s >= 0.28)
+        .unwrap_or(&pieces[0]);
+    let t = piece.start_s + 0.01;
+    let mut y = initial_state(&m);
+    for (j, v) in [(0, 0.5), (1, -1.2), (2, 0.1), (3, 4.0), (4, 12.0), (5, 3.0)] {
+        y[j] = v;
+    }
+    for k in 0..m.n_muscles() {
+        y[2 * N_JOINTS + k] = m.muscles[k].action_sign() * y[m.muscles[k].joint] + 0.05;
+    }
+    let ph = &piece.muscles;
+    let mut dy = vec![0.0; DIM];
+    let mut jac = vec![0.0; DIM * DIM];
+
+    let mut g = c.benchmark_group("arm f and Jacobian");
+    g.bench_function("f generated", |b| {
+        b.iter(|| ArmDynamics::rhs(&gen, black_box(t), black_box(&y), ph, &mut dy))
+    });
+    g.bench_function("f hand-written", |b| {
+        b.iter(|| reference.rhs(black_box(t), black_box(&y), ph, &mut dy))
+    });
+    g.bench_function("df/dy generated (exact)", |b| {
+        b.iter(|| ArmDynamics::jacobian(&gen, black_box(t), black_box(&y), ph, &mut jac))
+    });
+    g.bench_function("df/dy hand-written (finite differences)", |b| {
+        b.iter(|| reference.jacobian(black_box(t), black_box(&y), ph, &mut jac))
+    });
+    g.finish();
+
+    ArmDynamics::jacobian(&gen, t, &y, ph, &mut jac);
+    let shift = 1.0 / (1e-3 * 0.2);
+    let mut g = c.benchmark_group("W = I/(h gamma) - J, 12 states");
+    let mut blocks = MechanicalBlocks::<DIM, N_JOINTS>::new(DIM);
+    blocks.jacobian_mut().copy_from_slice(&jac);
+    let mut dense = Stack::<DIM>::new(DIM);
+    dense.jacobian_mut().copy_from_slice(&jac);
+    g.bench_function("factor, block (Schur on joints)", |b| {
+        b.iter(|| blocks.factor(black_box(shift)).unwrap())
+    });
+    g.bench_function("factor, dense LU", |b| {
+        b.iter(|| dense.factor(black_box(shift)).unwrap())
+    });
+    let rhs: Vec<f64> = (0..DIM).map(|i| (i as f64).sin()).collect();
+    let mut v = rhs.clone();
+    g.bench_function("solve, block", |b| {
+        b.iter(|| {
+            v.copy_from_slice(&rhs);
+            blocks.solve(black_box(&mut v))
+        })
+    });
+    g.bench_function("solve, dense LU", |b| {
+        b.iter(|| {
+            v.copy_from_slice(&rhs);
+            dense.solve(black_box(&mut v))
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

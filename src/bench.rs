@@ -1,0 +1,139 @@
+//! `throwsim bench`: throws per second for users without criterion, always with the
+//! accuracy that speed bought (the worst range error against a tight solution).
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+use runtime::generated::arm::Arm;
+use runtime::throw::{simulate, Detail};
+
+use crate::cli::{self, Failure, ModelArgs};
+
+#[derive(clap::Args, Debug)]
+pub struct BenchArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Throws in the batch: the spec's schedule with every onset and offset moved by a
+    /// random amount of up to ±`--jitter` seconds (fixed seed: the same batch each run).
+    #[arg(long, short = 'n', default_value_t = 2000)]
+    pub throws: usize,
+    /// Largest shift of an activation time (s).
+    #[arg(long, default_value_t = 0.02)]
+    pub jitter: f64,
+    /// Threads (0: all cores).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// Throws whose range is also computed at rtol 1e-12 to measure the error (the worst
+    /// of these is reported).
+    #[arg(long, default_value_t = 64)]
+    pub check: usize,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// SplitMix64, for a reproducible batch.
+fn uniform(state: &mut u64) -> f64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64
+}
+
+pub fn bench(a: &BenchArgs) -> Result<(), Failure> {
+    // The fast solver's default is the loose tolerance a batch uses, not `throw`'s.
+    let (_, _, base) = cli::model_from_args(&a.model)?;
+    let method = cli::parse_method(&a.model.method)?;
+    let solver = cli::solver(method, a.model.rtol)?;
+    let tight = cli::solver(rosenbrock::Method::Rodas5P, 1e-12)?;
+    cli::compiled_arm(&base)?;
+    if a.throws == 0 {
+        return Err(Failure::Input("--throws must be at least 1".into()));
+    }
+    // The batch: jittered copies of the schedule, clipped to stay valid.
+    let mut seed = 0x7405_u64;
+    let models: Vec<model_spec::Model> = (0..a.throws)
+        .map(|_| {
+            let mut m = base.clone();
+            for acts in &mut m.schedule {
+                for act in acts.iter_mut() {
+                    let d = (2.0 * uniform(&mut seed) - 1.0) * a.jitter;
+                    act.on_s = (act.on_s + d).clamp(0.0, m.end_time_s * 0.9);
+                    if let Some(off) = act.off_s.as_mut() {
+                        let d = (2.0 * uniform(&mut seed) - 1.0) * a.jitter;
+                        *off = (*off + d).max(act.on_s + 1e-3);
+                    }
+                }
+            }
+            m
+        })
+        .collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads)
+        .build()
+        .map_err(|e| Failure::Internal(e.to_string()))?;
+    let threads = pool.current_num_threads();
+    let run = |m: &model_spec::Model, s: &rosenbrock::Rosenbrock| {
+        let arm = Arm::from_model(m).map_err(|e| e.to_string())?;
+        simulate(m, arm, &m.schedule, s, Detail::Summary).map_err(|e| e.to_string())
+    };
+    let started = Instant::now();
+    let results: Vec<Result<runtime::throw::Throw, String>> =
+        pool.install(|| models.par_iter().map(|m| run(m, &solver)).collect());
+    let secs = started.elapsed().as_secs_f64();
+    let failed = results.iter().filter(|r| r.is_err()).count();
+    let checked = a.check.min(a.throws);
+    let mut worst: f64 = 0.0;
+    let errors: Vec<f64> = pool.install(|| {
+        (0..checked)
+            .into_par_iter()
+            .filter_map(|i| match (&results[i], run(&models[i], &tight)) {
+                (Ok(fast), Ok(exact)) => Some((fast.range_m - exact.range_m).abs()),
+                _ => None,
+            })
+            .collect()
+    });
+    for e in &errors {
+        worst = worst.max(*e);
+    }
+    let steps: usize = results
+        .iter()
+        .flatten()
+        .map(|t| t.work.steps_accepted + t.work.steps_rejected)
+        .sum();
+    let ok = a.throws - failed;
+    let rate = a.throws as f64 / secs;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if a.json {
+        let v = serde_json::json!({
+            "throws": a.throws,
+            "throws_per_s": rate,
+            "throws_per_s_per_thread": rate / threads as f64,
+            "seconds": secs,
+            "range_error_m": worst,
+            "range_error_checked_throws": errors.len(),
+            "failed": failed,
+            "mean_steps": steps as f64 / ok.max(1) as f64,
+            "threads": threads,
+            "cores": cores,
+            "method": format!("{method:?}"),
+            "rtol": a.model.rtol,
+        });
+        println!("{v}");
+    } else {
+        println!(
+            "{} throws in {secs:.3} s on {threads} thread(s) ({cores} cores here): {rate:.0} throws/s, {:.0} per thread",
+            a.throws,
+            rate / threads as f64
+        );
+        println!(
+            "  {method:?} at rtol {:e}: worst range error {worst:.2e} m over {} throws checked against rtol 1e-12; {:.0} steps a throw; {failed} failed",
+            a.model.rtol,
+            errors.len(),
+            steps as f64 / ok.max(1) as f64
+        );
+    }
+    Ok(())
+}

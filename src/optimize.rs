@@ -1,0 +1,477 @@
+//! `throwsim optimize`: a continuous search over activation times (and spec numbers)
+//! for the longest acceptable throw, from the spec's schedule or from a batch's best.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use model_spec::Model;
+use runtime::optimize::{
+    best_of_batch, optimize_arm, ArmOptimum, ArmOptions, ArmProblem, Constraints, OptimizeError,
+};
+use runtime::throw::Throw;
+
+use crate::cli::{self, Failure, ModelArgs};
+
+#[derive(clap::Args, Debug)]
+pub struct OptimizeArgs {
+    /// The spec, the start schedule (`--muscle`), overrides (`--set`) and the integrator.
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// What to vary, comma-separated or repeated: MUSCLE.on_s, MUSCLE.off_s,
+    /// MUSCLE.duration_s, MUSCLE[k].on_s, set:PATH=LO:HI, scale:PATH=LO:HI; a time may
+    /// take bounds too (SE.on_s=0.15:0.25). Default: every activation time of the
+    /// schedule (the thesis arm's nine).
+    #[arg(long, value_delimiter = ',', value_name = "VAR[=LO:HI]")]
+    pub vary: Vec<String>,
+    /// Start from the best acceptable throw of this batch CSV (needs --experiment).
+    #[arg(
+        long,
+        value_name = "CSV",
+        requires = "experiment",
+        conflicts_with_all = ["spec", "muscles", "sets"]
+    )]
+    pub from_batch: Option<PathBuf>,
+    /// The experiment file that produced --from-batch's CSV.
+    #[arg(long, value_name = "FILE", requires = "from_batch")]
+    pub experiment: Option<PathBuf>,
+    /// Throws to simulate at most.
+    #[arg(long, default_value_t = 2000)]
+    pub max_evals: usize,
+    /// Edge of the initial simplex for a time (s).
+    #[arg(long, default_value_t = 0.01)]
+    pub step: f64,
+    /// Rank unacceptable throws by range minus MU × normalised limit excess instead of
+    /// feasibility first (the optimum returned is acceptable either way).
+    #[arg(long, value_name = "MU")]
+    pub penalty: Option<f64>,
+    /// Threads for the throws evaluated together (default: all cores). The result does
+    /// not depend on it.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Check the Table M3 limits N times per release interval (1 ms). 1 is the thesis's
+    /// rule and a batch's; `throwsim throw` checks at its --per-interval (default 10), so
+    /// an optimum on a limit may pass it between 1 ms samples: give 10 to rule that out.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub limit_samples: u32,
+    /// Write the optimum's spec (RON) here, for `throwsim throw --spec FILE`.
+    #[arg(long, value_name = "FILE")]
+    pub save_spec: Option<PathBuf>,
+    /// No progress lines.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Print one JSON object instead of the summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn failure(e: OptimizeError) -> Failure {
+    match e {
+        OptimizeError::Input(s) => Failure::Input(s),
+        OptimizeError::NoFeasible(s) | OptimizeError::Internal(s) => Failure::Internal(s),
+    }
+}
+
+/// A muscle's activations, e.g. `0.000-0.100` or `from 0.200`.
+fn activations(m: &Model, k: usize) -> String {
+    let acts: Vec<String> = m.schedule[k]
+        .iter()
+        .map(|a| match a.off_s {
+            Some(off) => format!("{:.4}-{:.4}", a.on_s, off),
+            None => format!("from {:.4}", a.on_s),
+        })
+        .collect();
+    if acts.is_empty() {
+        "off".into()
+    } else {
+        acts.join(", ")
+    }
+}
+
+pub fn optimize(a: &OptimizeArgs) -> Result<(), Failure> {
+    let method = cli::parse_method(&a.model.method)?;
+    let solver = cli::solver(method, a.model.rtol)?;
+    if a.max_evals == 0 {
+        return Err(Failure::Input("--max-evals must be > 0".into()));
+    }
+    if let Some(mu) = a.penalty {
+        if !(mu.is_finite() && mu > 0.0) {
+            return Err(Failure::Input(format!("--penalty {mu}: must be > 0")));
+        }
+    }
+    // The start: the spec's schedule with the command line's edits, or a batch's best.
+    let (spec_path, spec, origin) = match (&a.from_batch, &a.experiment) {
+        (Some(csv), Some(exp)) => {
+            let plan = crate::experiments::load_plan(exp)?;
+            let text = std::fs::read_to_string(csv)
+                .map_err(|e| Failure::Input(format!("{}: {e}", csv.display())))?;
+            let (index, range, spec) = best_of_batch(&plan, &text, csv).map_err(Failure::Input)?;
+            let origin = format!(
+                "the best acceptable throw of {} (#{index}, {range:.3} m in the batch, with {} rtol {:e})",
+                csv.display(),
+                plan.experiment.solver.method,
+                plan.experiment.solver.rtol
+            );
+            (plan.spec_path.clone(), spec, origin)
+        }
+        _ => {
+            let (path, spec, _) = cli::model_from_args(&a.model)?;
+            let origin = if a.model.muscles.is_empty() {
+                "the spec's schedule".to_string()
+            } else {
+                "the spec's schedule with --muscle edits".to_string()
+            };
+            (path, spec, origin)
+        }
+    };
+    let mut problem =
+        ArmProblem::new(spec, spec_path.clone(), &a.vary, solver, a.step).map_err(failure)?;
+    problem.limit_samples = a.limit_samples as usize;
+    // The structure must be the compiled one before any search.
+    let start_model = problem.model_at(&problem.start()).map_err(Failure::Input)?;
+    cli::compiled_arm(&start_model)?;
+
+    let opts = ArmOptions {
+        max_evals: a.max_evals,
+        constraints: match a.penalty {
+            Some(mu) => Constraints::Penalty { mu },
+            None => Constraints::FeasibilityFirst,
+        },
+        threads: a.threads,
+        ..ArmOptions::default()
+    };
+    let threads = runtime::optimize::thread_count(a.threads);
+    if !a.quiet {
+        eprintln!(
+            "optimize: {} variable(s) of {} from {}; up to {} throws on {threads} thread(s)",
+            problem.dim(),
+            spec_path.display(),
+            origin,
+            a.max_evals
+        );
+    }
+    let started = Instant::now();
+    let mut next_report = 0usize;
+    let quiet = a.quiet;
+    let mut progress = |p: &runtime::optimize::Progress| {
+        if quiet {
+            return;
+        }
+        let best = p.best_feasible.map(|b| -b.eval.value);
+        if p.evaluations >= next_report || p.restarted {
+            next_report = (p.evaluations / 100 + 1) * 100;
+            let b = match best {
+                Some(b) => format!("best acceptable range {b:.4} m"),
+                None => "no acceptable throw yet".into(),
+            };
+            eprintln!(
+                "  {:>6} throws, {:>5} iterations, {} restart(s): {b}{}",
+                p.evaluations,
+                p.iterations,
+                p.restarts,
+                if p.restarted { " (restart)" } else { "" }
+            );
+        }
+    };
+    let result = optimize_arm(&problem, &opts, &mut progress);
+    let elapsed = started.elapsed().as_secs_f64();
+    let r = result.map_err(failure)?;
+    if let Some(f) = &a.save_spec {
+        std::fs::write(f, model_spec::to_ron(&r.best_spec))
+            .map_err(|e| Failure::Input(format!("--save-spec {}: {e}", f.display())))?;
+    }
+    if a.json {
+        println!(
+            "{}",
+            json(&problem, &r, &origin, method, a, elapsed, threads)?
+        );
+    } else {
+        print!(
+            "{}",
+            summary(&problem, &r, &origin, method, a, elapsed, threads)
+        );
+    }
+    Ok(())
+}
+
+fn start_throw(r: &ArmOptimum) -> Option<&(Model, Throw)> {
+    r.start.as_ref().ok()
+}
+
+fn summary(
+    p: &ArmProblem,
+    r: &ArmOptimum,
+    origin: &str,
+    method: rosenbrock::Method,
+    a: &OptimizeArgs,
+    elapsed: f64,
+    threads: usize,
+) -> String {
+    let mut s = String::new();
+    let m = &r.best_model;
+    let _ = writeln!(s, "optimize {} ({})", m.name, p.spec_path.display());
+    let _ = writeln!(s, "  start       {origin}");
+    let _ = writeln!(
+        s,
+        "  {:<28} {:>10} {:>10} {:>10}   bounds",
+        "variable", "start", "final", "change"
+    );
+    for (k, prm) in p.params.iter().enumerate() {
+        let (x0, x1) = (r.start_x[k], r.best_x[k]);
+        let change = match prm.var {
+            runtime::experiment::Variable::Set(_) | runtime::experiment::Variable::Scale(_) => {
+                format!("{:+.4}", x1 - x0)
+            }
+            _ => format!("{:+.2} ms", (x1 - x0) * 1e3),
+        };
+        let _ = writeln!(
+            s,
+            "  {:<28} {:>10.4} {:>10.4} {:>10}   [{}, {}]",
+            prm.name, x0, x1, change, prm.lo, prm.hi
+        );
+    }
+    let _ = writeln!(s, "  schedule (s)");
+    let start_model = start_throw(r).map(|(m, _)| m);
+    for (k, mu) in m.muscles.iter().enumerate() {
+        let before = start_model.map_or("(invalid)".to_string(), |sm| activations(sm, k));
+        let _ = writeln!(
+            s,
+            "              {:<4} {:<24} -> {}",
+            mu.name,
+            before,
+            activations(m, k)
+        );
+    }
+    let b = &r.best;
+    match start_throw(r) {
+        Some((_, st)) => {
+            let gain = b.range_m - st.range_m;
+            let _ = writeln!(
+                s,
+                "  range       {:.4} m -> {:.4} m: {:+.4} m ({:+.2} %)",
+                st.range_m,
+                b.range_m,
+                gain,
+                100.0 * gain / st.range_m
+            );
+            let _ = writeln!(
+                s,
+                "  release     {:.3} s -> {:.3} s{}",
+                st.release_time_s,
+                b.release_time_s,
+                if b.release_at_end {
+                    "  (at the end of the throw: the range may still have been rising)"
+                } else {
+                    ""
+                }
+            );
+            let _ = writeln!(
+                s,
+                "  ball        {:.3} m/s at {:.2} deg -> {:.3} m/s at {:.2} deg",
+                st.release_speed_m_s,
+                st.release_angle_deg,
+                b.release_speed_m_s,
+                b.release_angle_deg
+            );
+            let _ = writeln!(
+                s,
+                "  acceptable  {} -> yes",
+                if st.acceptable {
+                    "yes".to_string()
+                } else {
+                    format!(
+                        "NO ({})",
+                        st.violations
+                            .first()
+                            .map(|v| v.to_string())
+                            .unwrap_or_default()
+                    )
+                }
+            );
+        }
+        None => {
+            let _ = writeln!(
+                s,
+                "  range       start not simulated ({}) -> {:.4} m",
+                r.start.as_ref().err().map_or("", |e| e.as_str()),
+                b.range_m
+            );
+            let _ = writeln!(s, "  release     {:.3} s", b.release_time_s);
+            let _ = writeln!(s, "  acceptable  yes");
+        }
+    }
+    let muscles: Vec<String> = m
+        .muscles
+        .iter()
+        .enumerate()
+        .flat_map(|(k, mu)| {
+            m.schedule[k].iter().map(move |act| match act.off_s {
+                Some(off) => format!("--muscle {}={}:{}", mu.name, act.on_s, off),
+                None => format!("--muscle {}={}", mu.name, act.on_s),
+            })
+        })
+        .collect();
+    let _ = writeln!(s, "  as flags    {}", muscles.join(" "));
+    if let Some(f) = &a.save_spec {
+        let _ = writeln!(s, "  spec        written to {}", f.display());
+    }
+    let _ = writeln!(
+        s,
+        "  search      {} throws evaluated, {} iterations, {} restart(s), stopped: {:?}; {:.2} s on {threads} thread(s)",
+        r.evaluations, r.iterations, r.restarts, r.stop, elapsed
+    );
+    let _ = writeln!(
+        s,
+        "  integrator  {method:?}, rtol {:e}; limits checked {} time(s) per {} ms; {}",
+        a.model.rtol,
+        a.limit_samples,
+        m.sample_interval_s * 1e3,
+        match a.penalty {
+            Some(mu) => format!("penalty {mu} x normalised limit excess"),
+            None => "feasibility first".into(),
+        }
+    );
+    s
+}
+
+fn json(
+    p: &ArmProblem,
+    r: &ArmOptimum,
+    origin: &str,
+    method: rosenbrock::Method,
+    a: &OptimizeArgs,
+    elapsed: f64,
+    threads: usize,
+) -> Result<String, Failure> {
+    let to = |v: &Throw| serde_json::to_value(v).map_err(|e| Failure::Internal(e.to_string()));
+    let sched = |m: &Model| -> Vec<String> {
+        m.muscles
+            .iter()
+            .enumerate()
+            .map(|(k, mu)| format!("{} {}", mu.name, activations(m, k)))
+            .collect()
+    };
+    let (start_throw, start_schedule, start_error) = match &r.start {
+        Ok((m, t)) => (to(t)?, serde_json::json!(sched(m)), serde_json::Value::Null),
+        Err(e) => (
+            serde_json::Value::Null,
+            serde_json::Value::Null,
+            serde_json::json!(e),
+        ),
+    };
+    let improvement = r
+        .start
+        .as_ref()
+        .ok()
+        .map(|(_, t)| r.best.range_m - t.range_m);
+    let v = serde_json::json!({
+        "spec": p.spec_path.display().to_string(),
+        "start_from": origin,
+        "variables": p.params.iter().map(|q| serde_json::json!({
+            "name": q.name, "lo": q.lo, "hi": q.hi, "step": q.step,
+        })).collect::<Vec<_>>(),
+        "start_x": r.start_x,
+        "final_x": r.best_x,
+        "start_schedule": start_schedule,
+        "final_schedule": sched(&r.best_model),
+        "start": start_throw,
+        "start_error": start_error,
+        "final": to(&r.best)?,
+        "start_range_m": r.start.as_ref().ok().map(|(_, t)| t.range_m),
+        "final_range_m": r.best.range_m,
+        "improvement_m": improvement,
+        "improvement_percent": r.start.as_ref().ok().map(|(_, t)| 100.0 * (r.best.range_m - t.range_m) / t.range_m),
+        "release_time_s": r.best.release_time_s,
+        "acceptable": r.best.acceptable,
+        "evaluations": r.evaluations,
+        "iterations": r.iterations,
+        "restarts": r.restarts,
+        "stop": r.stop,
+        "wall_time_s": elapsed,
+        "threads": threads,
+        "method": format!("{method:?}"),
+        "rtol": a.model.rtol,
+        "limit_samples": a.limit_samples,
+        "constraints": match a.penalty {
+            Some(mu) => format!("penalty {mu}"),
+            None => "feasibility first".into(),
+        },
+    });
+    Ok(v.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    use super::*;
+
+    #[derive(Parser)]
+    struct Wrap {
+        #[command(flatten)]
+        a: OptimizeArgs,
+    }
+
+    fn parse(args: &[&str]) -> Result<OptimizeArgs, clap::Error> {
+        Wrap::try_parse_from(std::iter::once("optimize").chain(args.iter().copied())).map(|w| w.a)
+    }
+
+    #[test]
+    fn arguments() {
+        let a = parse(&["--vary", "SE.on_s,EE.on_s", "--vary", "WF.on_s=0.2:0.3"]).unwrap();
+        assert_eq!(a.vary, ["SE.on_s", "EE.on_s", "WF.on_s=0.2:0.3"]);
+        assert_eq!(
+            (a.max_evals, a.limit_samples, a.model.rtol),
+            (2000, 1, 1e-8)
+        );
+        // --from-batch needs its experiment and takes no other start.
+        assert!(parse(&["--from-batch", "b.csv"]).is_err());
+        assert!(parse(&["--experiment", "e.ron"]).is_err());
+        assert!(parse(&["--from-batch", "b.csv", "--experiment", "e.ron"]).is_ok());
+        assert!(parse(&[
+            "--from-batch",
+            "b.csv",
+            "--experiment",
+            "e.ron",
+            "--muscle",
+            "SE=0.2"
+        ])
+        .is_err());
+        assert!(parse(&["--limit-samples", "0"]).is_err());
+    }
+
+    #[test]
+    fn bad_input_is_exit_code_2() {
+        let run = |args: &[&str]| optimize(&parse(args).unwrap()).unwrap_err().exit_code();
+        assert_eq!(run(&["--vary", "XX.on_s", "--quiet"]), 2);
+        assert_eq!(run(&["--vary", "set:muscles.SE.mmax_nm", "--quiet"]), 2);
+        assert_eq!(run(&["--max-evals", "0", "--quiet"]), 2);
+        assert_eq!(run(&["--penalty=-1", "--quiet"]), 2);
+        assert_eq!(run(&["--rtol", "2", "--quiet"]), 2);
+        assert_eq!(
+            run(&[
+                "--from-batch",
+                "/nonexistent/b.csv",
+                "--experiment",
+                "experiments/optimize_start.ron",
+                "--quiet"
+            ]),
+            2
+        );
+        // No acceptable throw: exit code 1.
+        assert_eq!(
+            run(&[
+                "--set",
+                "segments.upper_arm.joint.min_angle_rad=0",
+                "--set",
+                "throw.end_time_s=0.3",
+                "--vary",
+                "SE.on_s=0.19:0.21",
+                "--max-evals",
+                "20",
+                "--quiet"
+            ]),
+            1
+        );
+    }
+}
