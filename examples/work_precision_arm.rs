@@ -15,16 +15,18 @@
 //! The diffsol side uses diffsol as its users do: an `OdeBuilder` with `rhs_implicit`
 //! (f and the action of the Jacobian, v ↦ J v), `NalgebraMat` and `NalgebraLU`, and
 //! `step` / `set_stop_time` / `interpolate_inplace`. The throw is integrated piece by piece:
-//! at each breakpoint of the schedule a new problem is built and the solver restarted from
-//! the state with the CC resets applied (what `ArmSystem::enter_piece` does for our
-//! integrator), and the 1 ms samples come from diffsol's interpolation. Release and range
-//! are then computed by `runtime::throw::evaluate`, the code `simulate` ends with.
+//! one problem per throw, whose closures read the current piece's muscle phases; at each
+//! breakpoint of the schedule the CC resets are applied (what `ArmSystem::enter_piece` does
+//! for our integrator), the problem's `t0` and initial state set, and a new solver created
+//! from them. The 1 ms samples come from diffsol's interpolation. Release and range are
+//! then computed by `runtime::throw::evaluate`, the code `simulate` ends with.
 //!
 //! diffsol assembles its Newton matrix from J v products, one per column. The closure
 //! given to it evaluates our generated ∂f/∂y and multiplies; [`JacMode::Cached`] (the
-//! default) keeps the last J and reuses it while (t, y) is unchanged, so one assembly costs
-//! one Jacobian evaluation, as for our integrator. [`JacMode::PerProduct`] re-evaluates J
-//! for every product (the naive closure) and is measured too, to show what that costs.
+//! default) keeps the last J and reuses it while (piece, t, y) is unchanged, so one
+//! assembly costs one Jacobian evaluation, as for our integrator. [`JacMode::PerProduct`]
+//! re-evaluates J for every product (the naive closure) and is measured too, to show what
+//! that costs.
 
 // The bench (benches/solvers.rs) includes this file as a module and uses part of it.
 #![allow(dead_code)]
