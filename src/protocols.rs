@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use runtime::batch::{self, Outcome, Progress, Row, RunOptions, Summary};
 use runtime::experiment::{Axis, Plan};
 
+use crate::chart;
 use crate::cli::Failure;
 use crate::experiments::load_plan;
 
@@ -241,6 +242,7 @@ pub fn chapter3(r: &Runner) -> Result<String, Failure> {
             t.acceptable_range_m.map_or(f64::NAN, |r| r.1)
         );
     }
+    let _ = write!(out, "{}", r1_figures(r, &plan, &rows)?);
     Ok(out)
 }
 
@@ -297,6 +299,9 @@ pub fn chapter4(r: &Runner) -> Result<String, Failure> {
 
 pub fn chapter5(r: &Runner) -> Result<String, Failure> {
     let mut out = String::new();
+    // (parameter, muscle, [(% change, best range m)])
+    type Curve<'a> = (&'a str, &'a str, Vec<(f64, f64)>);
+    let mut curves: Vec<Curve> = Vec::new();
     let _ = writeln!(out, "Chapter 5: sensitivity of the range to the agonists' MMAX, VMAX, MXOO and SEXM (each level a 729-throw re-optimisation of the agonist onsets)");
     for p in ["MMAX", "VMAX", "MXOO", "SEXM"] {
         for m in ["SE", "EE", "WF"] {
@@ -322,6 +327,12 @@ pub fn chapter5(r: &Runner) -> Result<String, Failure> {
                     .get(li)
                     .and_then(|c| c.split_once(": "))
                     .map_or("", |c| c.1);
+                if let Some((x, _)) = best {
+                    match curves.iter_mut().find(|c| c.0 == p && c.1 == m) {
+                        Some(c) => c.2.push(((level - 1.0) * 100.0, x)),
+                        None => curves.push((p, m, vec![((level - 1.0) * 100.0, x)])),
+                    }
+                }
                 let _ = match best {
                     Some((x, v)) => writeln!(
                         out,
@@ -341,6 +352,48 @@ pub fn chapter5(r: &Runner) -> Result<String, Failure> {
         }
     }
     let _ = writeln!(out, "\n  (The thesis reports the ranges only as Figures R3-1..4, which are missing from the text; its onsets are Tables R3-1..4.)");
+    let dir = r.out.join("chapter5");
+    for (k, (p, what)) in [
+        ("MMAX", "maximal isometric torque"),
+        ("VMAX", "maximal shortening velocity"),
+        ("MXOO", "angle of maximal torque"),
+        ("SEXM", "SEC stretch at maximal torque"),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let series = curves
+            .iter()
+            .filter(|c| c.0 == *p)
+            .map(|c| chart::Series {
+                label: format!("{} {p}", c.1),
+                points: c.2.clone(),
+                joined: true,
+            })
+            .collect();
+        let panel = chart::Panel {
+            title: "best acceptable range after re-optimising the agonist onsets".to_string(),
+            x_label: format!("change in {p} (%)"),
+            y_label: "range (m)".into(),
+            series,
+        };
+        let stem = format!("figure_R3-{}", k + 1);
+        chart::write(
+            &dir,
+            &stem,
+            &format!(
+                "Range against {what} ({p}) of each agonist (cf. Figure R3-{})",
+                k + 1
+            ),
+            &[panel],
+        )
+        .map_err(Failure::Internal)?;
+    }
+    let _ = writeln!(
+        out,
+        "  figures: {}/figure_R3-1..4.png (and .svg)",
+        dir.display()
+    );
     Ok(out)
 }
 
@@ -411,4 +464,181 @@ fn rayon_threads(n: usize) -> usize {
     } else {
         n
     }
+}
+
+/// Figures R1-1 to R1-4: what distinguishes the acceptable throws of Table R1-1's batch,
+/// against their range. Each acceptable throw is simulated again with its trajectory and
+/// analysed (Appendix B), on the 1 ms grid, up to release.
+fn r1_figures(r: &Runner, plan: &Plan, rows: &[Row]) -> Result<String, Failure> {
+    use model_spec::Side;
+    use rayon::prelude::*;
+    use runtime::analysis::analyse;
+    use runtime::generated::arm::Arm;
+    use runtime::throw::{simulate, Detail};
+
+    let solver = batch::solver_of(plan).map_err(Failure::Input)?;
+    let acceptable: Vec<&Row> = rows
+        .iter()
+        .filter(|row| range_of(&row.outcome).is_some())
+        .collect();
+    // Per throw: range, then (ΔE upper arm, ΔE hand), positive-work fractions of the
+    // agonists, joint ranges of motion, peak agonist torques, peak MMP and JFP per joint > 0.
+    type Point = (f64, [f64; 2], Vec<f64>, Vec<f64>, Vec<f64>, Vec<(f64, f64)>);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(r.threads)
+        .build()
+        .map_err(|e| Failure::Internal(e.to_string()))?;
+    let points: Vec<Result<Point, String>> = pool.install(|| {
+        acceptable
+            .par_iter()
+            .map(|row| {
+                let model = plan.model(row.index)?;
+                let arm = Arm::from_model(&model).map_err(|e| e.to_string())?;
+                let th = simulate(
+                    &model,
+                    arm.clone(),
+                    &model.schedule,
+                    &solver,
+                    Detail::Trajectory { per_interval: 1 },
+                )
+                .map_err(|e| e.to_string())?;
+                let a = analyse(&model, &arm, &th).map_err(|e| e.to_string())?;
+                let k = a.release_sample;
+                let upper = &a.segments[0].energy_j;
+                let hand = &a.segments[a.segments.len() - 1].energy_j;
+                let peak_k = (0..=k)
+                    .max_by(|&i, &j| upper[i].total_cmp(&upper[j]))
+                    .unwrap_or(0);
+                let de = [upper[k] - upper[peak_k], hand[k] - hand[peak_k]];
+                let agonists: Vec<usize> = (0..model.n_muscles())
+                    .filter(|&i| model.muscles[i].side == Side::Agonist)
+                    .collect();
+                let work: Vec<f64> = agonists
+                    .iter()
+                    .map(|&i| a.muscles[i].positive_work_j[k])
+                    .collect();
+                let total: f64 = work.iter().sum();
+                let fractions = work.iter().map(|w| w / total.max(1e-12)).collect();
+                let rom = a
+                    .joints
+                    .iter()
+                    .map(|j| {
+                        let s = &j.angle_rad[..=k];
+                        s.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+                            - s.iter().cloned().fold(f64::INFINITY, f64::min)
+                    })
+                    .collect();
+                let peak_torque = agonists
+                    .iter()
+                    .map(|&i| {
+                        a.muscles[i].torque_nm[..=k]
+                            .iter()
+                            .fold(0.0f64, |m, x| m.max(x.abs()))
+                    })
+                    .collect();
+                let power = a.joints[1..]
+                    .iter()
+                    .map(|j| {
+                        let pk =
+                            |v: &[f64]| v[..=k].iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+                        (pk(&j.muscle_moment_power_w), pk(&j.joint_force_power_w))
+                    })
+                    .collect();
+                Ok((th.range_m, de, fractions, rom, peak_torque, power))
+            })
+            .collect()
+    });
+    let mut failed = 0;
+    let pts: Vec<Point> = points
+        .into_iter()
+        .filter_map(|p| p.map_err(|_| failed += 1).ok())
+        .collect();
+    let m = &plan.base;
+    let agonist_names: Vec<String> = m
+        .muscles
+        .iter()
+        .filter(|x| x.side == Side::Agonist)
+        .map(|x| x.name.clone())
+        .collect();
+    let joint_names: Vec<String> = m.segments.iter().map(|s| s.joint.name.clone()).collect();
+    let scatter = |label: String, f: &dyn Fn(&Point) -> f64| chart::Series {
+        label,
+        points: pts.iter().map(|p| (p.0, f(p))).collect(),
+        joined: false,
+    };
+    let panel = |title: &str, y: &str, series: Vec<chart::Series>| chart::Panel {
+        title: title.to_string(),
+        x_label: "ball range (m)".into(),
+        y_label: y.to_string(),
+        series,
+    };
+    let dir = r.out.join("chapter3");
+    let n = pts.len();
+    let fig = |stem: &str, title: String, panels: Vec<chart::Panel>| {
+        chart::write(&dir, stem, &title, &panels).map_err(Failure::Internal)
+    };
+    fig(
+        "figure_R1-1",
+        format!("Change in energy from the upper arm's peak to release, {n} acceptable throws (cf. Figure R1-1)"),
+        vec![panel("", "change in total energy (J)", vec![
+            scatter(m.segments[0].name.clone(), &|p| p.1[0]),
+            scatter(m.segments[m.segments.len() - 1].name.clone(), &|p| p.1[1]),
+        ])],
+    )?;
+    fig(
+        "figure_R1-2",
+        format!("Share of the agonists' positive work, {n} acceptable throws (cf. Figure R1-2)"),
+        vec![panel(
+            "",
+            "fraction of total positive work",
+            (0..agonist_names.len())
+                .map(|i| scatter(agonist_names[i].clone(), &move |p: &Point| p.2[i]))
+                .collect(),
+        )],
+    )?;
+    fig(
+        "figure_R1-3",
+        format!("Range of motion and peak agonist torque, {n} acceptable throws (cf. Figure R1-3)"),
+        vec![
+            panel(
+                "(a) joint range of motion before release",
+                "range of motion (rad)",
+                (0..joint_names.len())
+                    .map(|j| scatter(joint_names[j].clone(), &move |p: &Point| p.3[j]))
+                    .collect(),
+            ),
+            panel(
+                "(b) peak agonist torque",
+                "peak torque (N·m)",
+                (0..agonist_names.len())
+                    .map(|i| scatter(agonist_names[i].clone(), &move |p: &Point| p.4[i]))
+                    .collect(),
+            ),
+        ],
+    )?;
+    let mut power = Vec::new();
+    for j in 1..joint_names.len() {
+        power.push(scatter(
+            format!("{} muscle moment power", joint_names[j]),
+            &move |p: &Point| p.5[j - 1].0,
+        ));
+        power.push(scatter(
+            format!("{} joint force power", joint_names[j]),
+            &move |p: &Point| p.5[j - 1].1,
+        ));
+    }
+    fig(
+        "figure_R1-4",
+        format!("Peak power into the distal segments, {n} acceptable throws (cf. Figure R1-4)"),
+        vec![panel("", "peak power (W)", power)],
+    )?;
+    Ok(format!(
+        "  figures: {}/figure_R1-1..4.png (and .svg), from {n} acceptable throws{}\n",
+        dir.display(),
+        if failed > 0 {
+            format!(" ({failed} could not be analysed)")
+        } else {
+            String::new()
+        }
+    ))
 }
