@@ -10,7 +10,9 @@ pub mod model;
 pub mod spec;
 pub mod validate;
 
-pub use load::{apply_override, check, load_file, load_str, parse_spec, to_ron, SpecError};
+pub use load::{
+    apply_override, check, get_number, load_file, load_str, parse_spec, to_ron, SpecError,
+};
 pub use model::{Activation, Model, Muscle, Segment, Structure};
 pub use spec::*;
 pub use validate::{validate, Violation};

@@ -305,6 +305,30 @@ pub fn to_ron(spec: &ArmSpec) -> String {
         .expect("every spec type serialises")
 }
 
+/// The number at `PATH` (as in `--set PATH=VALUE`: a list element by its `name` or its
+/// index), e.g. to scale it. Shared by the experiments' `scale:` variables and the
+/// optimiser.
+pub fn get_number(spec: &ArmSpec, path: &str) -> Result<f64, String> {
+    let mut node = serde_json::to_value(spec).map_err(|e| e.to_string())?;
+    for key in path.split('.') {
+        node = match node {
+            serde_json::Value::Object(mut o) => {
+                o.remove(key).ok_or(format!("{path}: no field {key}"))?
+            }
+            serde_json::Value::Array(items) => items
+                .into_iter()
+                .enumerate()
+                .find(|(i, v)| {
+                    v.get("name").and_then(|n| n.as_str()) == Some(key) || key.parse() == Ok(*i)
+                })
+                .map(|(_, v)| v)
+                .ok_or(format!("{path}: no element {key}"))?,
+            _ => return Err(format!("{path}: {key} is inside a number")),
+        };
+    }
+    node.as_f64().ok_or_else(|| format!("{path}: not a number"))
+}
+
 /// Apply `PATH=VALUE`, e.g. `muscles.SE.mmax_nm=88` or `segments.forearm.mass_kg=1.4`.
 ///
 /// A list element is named by its `name` field or by its index (`segments.1.mass_kg`);

@@ -389,7 +389,7 @@ impl Plan {
                 Variable::Set(p) => model_spec::apply_override(&mut spec, &format!("{p}={x}"))
                     .map_err(|e| e.to_string())?,
                 Variable::Scale(p) => {
-                    let current = current_number(&spec, p)?;
+                    let current = model_spec::get_number(&spec, p)?;
                     model_spec::apply_override(&mut spec, &format!("{p}={}", current * x))
                         .map_err(|e| e.to_string())?
                 }
@@ -437,25 +437,4 @@ fn entry<'a>(
         }
     };
     Ok(&mut spec.schedule[i])
-}
-
-fn current_number(spec: &ArmSpec, path: &str) -> Result<f64, String> {
-    let mut node = serde_json::to_value(spec).map_err(|e| e.to_string())?;
-    for key in path.split('.') {
-        node = match node {
-            serde_json::Value::Object(mut o) => {
-                o.remove(key).ok_or(format!("{path}: no field {key}"))?
-            }
-            serde_json::Value::Array(items) => items
-                .into_iter()
-                .enumerate()
-                .find(|(i, v)| {
-                    v.get("name").and_then(|n| n.as_str()) == Some(key) || key.parse() == Ok(*i)
-                })
-                .map(|(_, v)| v)
-                .ok_or(format!("{path}: no element {key}"))?,
-            _ => return Err(format!("{path}: {key} follows a number")),
-        };
-    }
-    node.as_f64().ok_or(format!("{path} is not a number"))
 }

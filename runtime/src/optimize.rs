@@ -706,28 +706,6 @@ fn entry_index(spec: &ArmSpec, muscle: &str, k: usize) -> Option<usize> {
         .nth(k)
 }
 
-/// A number of the spec named as by `--set` (`muscles.SE.mmax_nm`, `segments.1.mass_kg`).
-fn number_at(spec: &ArmSpec, path: &str) -> Result<f64, String> {
-    let mut node = serde_json::to_value(spec).map_err(|e| e.to_string())?;
-    for key in path.split('.') {
-        node = match node {
-            serde_json::Value::Object(mut o) => {
-                o.remove(key).ok_or(format!("{path}: no field {key}"))?
-            }
-            serde_json::Value::Array(items) => items
-                .into_iter()
-                .enumerate()
-                .find(|(i, v)| {
-                    v.get("name").and_then(|n| n.as_str()) == Some(key) || key.parse() == Ok(*i)
-                })
-                .map(|(_, v)| v)
-                .ok_or(format!("{path}: no element {key}"))?,
-            _ => return Err(format!("{path}: {key} is inside a number")),
-        };
-    }
-    node.as_f64().ok_or_else(|| format!("{path}: not a number"))
-}
-
 /// Order in which variables are applied: spec numbers, then onsets, then offsets and
 /// durations (so a duration counts from the new onset), as `Plan::model` does.
 fn apply_rank(v: &Variable) -> u8 {
@@ -896,13 +874,13 @@ impl ArmProblem {
                     (off - e.on_s, Some((dt, end)), 1.0)
                 }
                 Variable::Set(p) => {
-                    let v =
-                        number_at(&base, p).map_err(|e| input(format!("--vary {name}: {e}")))?;
+                    let v = model_spec::get_number(&base, p)
+                        .map_err(|e| input(format!("--vary {name}: {e}")))?;
                     (v, None, v)
                 }
                 Variable::Scale(p) => {
-                    let v =
-                        number_at(&base, p).map_err(|e| input(format!("--vary {name}: {e}")))?;
+                    let v = model_spec::get_number(&base, p)
+                        .map_err(|e| input(format!("--vary {name}: {e}")))?;
                     (1.0, None, v)
                 }
             };
@@ -1190,7 +1168,7 @@ pub fn plan_spec(plan: &Plan, index: usize) -> Result<ArmSpec, String> {
             }
         }
         let base = match var {
-            Variable::Scale(p) => number_at(&spec, p)?,
+            Variable::Scale(p) => model_spec::get_number(&spec, p)?,
             _ => 1.0,
         };
         apply(&mut spec, var, *x, base)?;
