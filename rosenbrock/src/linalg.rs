@@ -1,7 +1,7 @@
 //! Storage and the linear algebra of one step: the Jacobian, the LU factorisation of
 //! `W = I/(hγ) − J` and back-substitutions with it.
 //!
-//! The stepping core is generic over [`Backend`], with two implementations:
+//! The stepping core is generic over [`Backend`], with these implementations:
 //!
 //! * [`Stack<N>`]: state size known at compile time; vectors are `[f64; N]`, matrices
 //!   nalgebra `SMatrix<f64, N, N>`, the LU nalgebra's partial-pivoting LU on the stack.
@@ -10,6 +10,12 @@
 //!   solve, matrices nalgebra `DMatrix`. nalgebra's `LU::new` takes its matrix by value
 //!   and builds a permutation sequence, so each factorisation makes two allocations (an
 //!   `n × n` matrix and `n` pivot pairs), small beside the O(n³) factorisation.
+//! * `Faer` (feature `faer`, off by default): run-time size, faer's partial-pivoting LU
+//!   in place, for comparison.
+//!
+//! Measured (PERFORMANCE.md, Brusselator, Rodas5P, rtol 1e-6, per solve, heap / stack /
+//! faer): 50 / 42 / 69 µs at 12 states, 463 / 478 / 472 µs at 50, 2.65 / 2.82 / 1.48 ms
+//! at 100: the stack path is fastest at the arm's size, faer only from about 100 states.
 
 use nalgebra::{Const, DMatrix, DVectorViewMut, DimMin, SMatrix, SVectorViewMut, LU};
 
@@ -161,6 +167,109 @@ impl Backend for Heap {
         let n = rhs.len();
         let mut b = DVectorViewMut::from_slice(rhs, n);
         lu.solve_mut(&mut b);
+    }
+}
+
+/// Dense storage with faer's partial-pivoting LU, for the comparison with the nalgebra
+/// backends (feature `faer`, off by default; see PERFORMANCE.md).
+///
+/// The Jacobian is a contiguous column-major `Vec<f64>` (a `faer::Mat` pads its
+/// columns, so it cannot hand out the `n × n` slice [`Backend::jacobian_mut`] promises);
+/// `W` and its LU live in a `faer::Mat<f64>` allocated once, factorised in place by
+/// `faer::linalg::lu::partial_pivoting::factor::lu_in_place` with preallocated
+/// permutations and scratch, so nothing is allocated per step. faer's high-level
+/// `Mat::partial_piv_lu` would copy the matrix, split L and U and allocate its scratch on
+/// every call. Sequential (`Par::Seq`): the sizes here are far below faer's parallel
+/// threshold.
+#[cfg(feature = "faer")]
+pub struct Faer {
+    n: usize,
+    jac: Vec<f64>,
+    lu: faer::Mat<f64>,
+    perm: Vec<usize>,
+    perm_inv: Vec<usize>,
+    /// Scratch of the factorisation and of the row permutation in `solve` (which takes
+    /// `&self`, hence the cell).
+    scratch: core::cell::RefCell<faer::dyn_stack::MemBuffer>,
+    factored: bool,
+}
+
+#[cfg(feature = "faer")]
+impl Backend for Faer {
+    type Vector = Vec<f64>;
+
+    fn new(n: usize) -> Self {
+        use faer::linalg::lu::partial_pivoting::{factor, solve};
+        let par = faer::Par::Seq;
+        let req = factor::lu_in_place_scratch::<usize, f64>(n, n, par, Default::default())
+            .or(solve::solve_in_place_scratch::<usize, f64>(n, 1, par));
+        Faer {
+            n,
+            jac: vec![0.0; n * n],
+            lu: faer::Mat::zeros(n, n),
+            perm: vec![0; n],
+            perm_inv: vec![0; n],
+            scratch: core::cell::RefCell::new(faer::dyn_stack::MemBuffer::new(req)),
+            factored: false,
+        }
+    }
+
+    fn zeros(&self) -> Vec<f64> {
+        vec![0.0; self.n]
+    }
+
+    fn jacobian_mut(&mut self) -> &mut [f64] {
+        &mut self.jac
+    }
+
+    fn jacobian(&self) -> &[f64] {
+        &self.jac
+    }
+
+    fn factor(&mut self, shift: f64) -> Result<(), Singular> {
+        use faer::linalg::lu::partial_pivoting::factor;
+        let n = self.n;
+        self.factored = false;
+        for j in 0..n {
+            for i in 0..n {
+                self.lu[(i, j)] = -self.jac[i + j * n];
+            }
+            self.lu[(j, j)] += shift;
+        }
+        let mut buf = self.scratch.borrow_mut();
+        factor::lu_in_place(
+            self.lu.as_mut(),
+            &mut self.perm,
+            &mut self.perm_inv,
+            faer::Par::Seq,
+            faer::dyn_stack::MemStack::new(&mut buf),
+            Default::default(),
+        );
+        drop(buf);
+        // faer's LU, like nalgebra's, divides by a zero pivot without failing.
+        if pivots_ok((0..n).map(|i| self.lu[(i, i)])) {
+            self.factored = true;
+            Ok(())
+        } else {
+            Err(Singular)
+        }
+    }
+
+    fn solve(&self, rhs: &mut [f64]) {
+        use faer::linalg::lu::partial_pivoting::solve;
+        assert!(self.factored, "solve before a successful factor");
+        let n = self.n;
+        // Cannot fail: `perm` and `perm_inv` are the inverse pair `lu_in_place` wrote.
+        let perm = faer::perm::PermRef::new_checked(&self.perm, &self.perm_inv, n);
+        let mut buf = self.scratch.borrow_mut();
+        solve::solve_in_place(
+            self.lu.as_ref(),
+            self.lu.as_ref(),
+            perm,
+            faer::MatMut::from_column_major_slice_mut(rhs, n, 1),
+            faer::Par::Seq,
+            faer::dyn_stack::MemStack::new(&mut buf),
+        );
     }
 }
 
@@ -515,6 +624,18 @@ mod tests {
     fn heap_lu_solves() {
         check::<Heap>(5);
         check::<Heap>(40);
+    }
+
+    #[cfg(feature = "faer")]
+    #[test]
+    fn faer_lu_solves() {
+        check::<Faer>(5);
+        check::<Faer>(40);
+        let mut f = Faer::new(2);
+        f.jacobian_mut().copy_from_slice(&[2.0, 0.0, 0.0, 2.0]);
+        assert_eq!(f.factor(2.0), Err(Singular));
+        f.jacobian_mut().copy_from_slice(&[f64::NAN, 0.0, 0.0, 1.0]);
+        assert_eq!(f.factor(2.0), Err(Singular));
     }
 
     #[test]
