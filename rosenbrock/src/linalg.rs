@@ -53,6 +53,22 @@ fn pivots_ok(mut diag: impl Iterator<Item = f64>) -> bool {
     diag.all(|p| p.is_finite() && p != 0.0)
 }
 
+/// The partial-pivoting LU of `shift·I − jac` on the stack, if its pivots are usable.
+fn stack_lu<const N: usize>(
+    jac: &SMatrix<f64, N, N>,
+    shift: f64,
+) -> Option<LU<f64, Const<N>, Const<N>>>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    let mut w = -jac;
+    for i in 0..N {
+        w[(i, i)] += shift;
+    }
+    let lu = LU::new(w);
+    pivots_ok((0..N).map(|i| lu.lu_internal()[(i, i)])).then_some(lu)
+}
+
 /// Stack storage for systems of compile-time size `N`.
 ///
 /// nalgebra implements its fixed-size LU through typenum, for `N ≤ 127`; the bound
@@ -93,18 +109,8 @@ where
     }
 
     fn factor(&mut self, shift: f64) -> Result<(), Singular> {
-        let mut w = -self.jac;
-        for i in 0..N {
-            w[(i, i)] += shift;
-        }
-        let lu = LU::new(w);
-        let ok = pivots_ok((0..N).map(|i| lu.lu_internal()[(i, i)]));
-        self.lu = if ok { Some(lu) } else { None };
-        if ok {
-            Ok(())
-        } else {
-            Err(Singular)
-        }
+        self.lu = stack_lu(&self.jac, shift);
+        self.lu.as_ref().map(|_| ()).ok_or(Singular)
     }
 
     fn solve(&self, rhs: &mut [f64]) {
@@ -382,14 +388,8 @@ where
         // the elimination would not be backward stable; such long steps use the dense
         // LU, which pivots.
         if shift < 1.0 || !self.structured() {
-            let mut w = -self.jac;
-            for i in 0..N {
-                w[(i, i)] += shift;
-            }
-            let lu = LU::new(w);
-            let ok = pivots_ok((0..N).map(|i| lu.lu_internal()[(i, i)]));
-            self.dense = if ok { Some(lu) } else { None };
-            return if ok { Ok(()) } else { Err(Singular) };
+            self.dense = stack_lu(&self.jac, shift);
+            return self.dense.as_ref().map(|_| ()).ok_or(Singular);
         }
         self.dense = None;
         let hp = 1.0 / shift;

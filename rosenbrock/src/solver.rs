@@ -157,8 +157,7 @@ impl Rosenbrock {
         S: System + ?Sized,
         O: FnMut(f64, &[f64]),
     {
-        let n = y.len();
-        self.run::<Heap, S, O>(n, system, t0, y, t_end, sample_times, observer)
+        self.integrate_with::<Heap, S, O>(system, t0, y, t_end, sample_times, observer)
     }
 
     /// As [`Rosenbrock::integrate`], for a state size `N` known at compile time: all
@@ -178,7 +177,7 @@ impl Rosenbrock {
         O: FnMut(f64, &[f64]),
         nalgebra::Const<N>: nalgebra::DimMin<nalgebra::Const<N>, Output = nalgebra::Const<N>>,
     {
-        self.run::<Stack<N>, S, O>(N, system, t0, y, t_end, sample_times, observer)
+        self.integrate_with::<Stack<N>, S, O>(system, t0, y, t_end, sample_times, observer)
     }
 
     /// As [`Rosenbrock::integrate`], with the linear algebra of `B` (e.g.
@@ -198,14 +197,11 @@ impl Rosenbrock {
         S: System + ?Sized,
         O: FnMut(f64, &[f64]),
     {
-        let n = y.len();
-        self.run::<B, S, O>(n, system, t0, y, t_end, sample_times, observer)
+        self.run::<B, S, O>(system, t0, y, t_end, sample_times, observer)
     }
 
-    #[allow(clippy::too_many_arguments)]
     fn run<B, S, O>(
         &self,
-        n: usize,
         system: &mut S,
         t0: f64,
         y: &mut [f64],
@@ -218,6 +214,7 @@ impl Rosenbrock {
         S: System + ?Sized,
         O: FnMut(f64, &[f64]),
     {
+        let n = y.len();
         let invalid = |reason| IntegrationError {
             kind: ErrorKind::InvalidInput { reason },
             t: t0,

@@ -86,11 +86,6 @@ impl<D: ArmDynamics> ArmSystem<D> {
             .rposition(|p| p.start_s <= t)
             .unwrap_or(0)
     }
-
-    /// The initial state of a model at rest in its initial pose: CC angles on the joints.
-    pub fn initial_state(&self, model: &Model) -> Vec<f64> {
-        initial_state(model)
-    }
 }
 
 /// (θ0, θ̇0, c0 = s·θ0 for each muscle): zero SEC stretch at t = 0.
