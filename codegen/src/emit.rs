@@ -82,6 +82,10 @@ struct Body<'a> {
     hoisted: &'a HashMap<Id, String>,
     /// Whether parameter-only nodes are hoisted (false inside `Derived::new` itself).
     use_hoisted: bool,
+    /// Lane code: `Some(dep)`, where `dep[k]` says node k differs between lanes (it
+    /// depends on state, time or phase) and is an `F64s<L>` (a `Mask<L>` if boolean);
+    /// parameter-only nodes stay `f64`, shared by all lanes. `None`: scalar code.
+    lanes: Option<&'a [bool]>,
     bound: HashMap<Id, Ident>,
 }
 
@@ -124,6 +128,21 @@ impl Body<'_> {
             self.hoisted.get(&id)
         } else {
             None
+        }
+    }
+
+    /// Whether `id` is a per-lane value in lane code.
+    fn per_lane(&self, id: Id) -> bool {
+        self.lanes.is_some_and(|dep| dep[id.0 as usize])
+    }
+
+    /// `id` as a lane vector: per-lane values as they are, shared ones splatted.
+    fn lane_operand(&self, id: Id) -> TokenStream {
+        if self.lanes.is_none() || self.per_lane(id) {
+            self.expr(id).0
+        } else {
+            let (v, _) = self.expr(id);
+            quote!(F64s::<L>::splat(#v))
         }
     }
 
@@ -182,19 +201,47 @@ impl Body<'_> {
                 (quote!(-#v), Prec::Unary)
             }
             Node::Powi(x, n) => {
-                let v = self.operand(x, Prec::Atom);
                 let n = Literal::i32_unsuffixed(n);
-                (quote!(#v.powi(#n)), Prec::Atom)
+                if self.per_lane(x) {
+                    let v = self.operand(x, Prec::Atom);
+                    (quote!(#v.powi(#n)), Prec::Atom)
+                } else {
+                    let (v, _) = self.expr(x);
+                    (quote!(lanes::powi(#v, #n)), Prec::Atom)
+                }
             }
-            Node::Sin(x) => self.method(x, "sin"),
-            Node::Cos(x) => self.method(x, "cos"),
-            Node::Exp(x) => self.method(x, "exp"),
-            Node::Ln(x) => self.method(x, "ln"),
-            Node::Sqrt(x) => self.method(x, "sqrt"),
+            Node::Sin(x) => self.function(x, "sin"),
+            Node::Cos(x) => self.function(x, "cos"),
+            Node::Exp(x) => self.function(x, "exp"),
+            Node::Ln(x) => self.function(x, "ln"),
+            Node::Sqrt(x) => {
+                // IEEE-exact, so std's is the same in every lane.
+                let v = self.operand(x, Prec::Atom);
+                (quote!(#v.sqrt()), Prec::Atom)
+            }
+            Node::Less(x, y) if self.per_lane(id) => {
+                let l = self.lane_operand(x);
+                let r = self.lane_operand(y);
+                (quote!(F64s::lt(#l, #r)), Prec::Atom)
+            }
             Node::Less(x, y) => {
                 let l = self.operand(x, Prec::Add);
                 let r = self.operand(y, Prec::Add);
                 (quote!(#l < #r), Prec::Block)
+            }
+            // Lanes take different branches, so lane code evaluates both arms and blends;
+            // the value selected is computed exactly as the scalar `if` computes it.
+            Node::Select(c, x, y) if self.per_lane(c) => {
+                let (c, _) = self.expr(c);
+                let x = self.lane_operand(x);
+                let y = self.lane_operand(y);
+                (quote!(Mask::select(#c, #x, #y)), Prec::Atom)
+            }
+            Node::Select(c, x, y) if self.per_lane(id) => {
+                let (c, _) = self.expr(c);
+                let x = self.lane_operand(x);
+                let y = self.lane_operand(y);
+                (quote!(if #c { #x } else { #y }), Prec::Block)
             }
             Node::Select(c, x, y) => {
                 let (c, _) = self.expr(c);
@@ -205,10 +252,17 @@ impl Body<'_> {
         }
     }
 
-    fn method(&self, x: Id, name: &str) -> (TokenStream, Prec) {
-        let v = self.operand(x, Prec::Atom);
+    /// A transcendental function: the `lanes` crate's, on `f64` and on lanes alike, so
+    /// that scalar and lane code (and [`Arena::eval`]) agree bit for bit.
+    fn function(&self, x: Id, name: &str) -> (TokenStream, Prec) {
         let m = id_tok(name);
-        (quote!(#v.#m()), Prec::Atom)
+        if self.per_lane(x) {
+            let v = self.operand(x, Prec::Atom);
+            (quote!(#v.#m()), Prec::Atom)
+        } else {
+            let (v, _) = self.expr(x);
+            (quote!(lanes::#m(#v)), Prec::Atom)
+        }
     }
 
     /// `let` bindings for every node of `roots` that is shared or named, in order.
@@ -267,16 +321,23 @@ impl Body<'_> {
                 if self.bound.contains_key(&id) {
                     continue;
                 }
-                let arg = match a.node(sn) {
-                    Node::Sin(x) => self.operand(x, Prec::Atom),
+                let x = match a.node(sn) {
+                    Node::Sin(x) => x,
                     _ => unreachable!("paired with a sine"),
+                };
+                let call = if self.per_lane(x) {
+                    let v = self.operand(x, Prec::Atom);
+                    quote!(#v.sin_cos())
+                } else {
+                    let (v, _) = self.expr(x);
+                    quote!(lanes::sin_cos(#v))
                 };
                 unnamed += 1;
                 let (vs, vc) = (
                     id_tok(&format!("s{unnamed}")),
                     id_tok(&format!("c{unnamed}")),
                 );
-                out.extend(quote!(let (#vs, #vc) = #arg.sin_cos();));
+                out.extend(quote!(let (#vs, #vc) = #call;));
                 self.bound.insert(sn, vs);
                 self.bound.insert(cs, vc);
                 continue;
@@ -374,7 +435,12 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
         params: &params,
         hoisted: &hoisted,
         use_hoisted,
+        lanes: None,
         bound: HashMap::new(),
+    };
+    let lane_body = || Body {
+        lanes: Some(&dep),
+        ..body(true)
     };
 
     // Derived::new
@@ -433,6 +499,71 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
         })
         .collect();
 
+    // The same three functions over lanes of throws (see `Body::lanes`).
+    let mut b = lane_body();
+    let rhs_lanes_lets = b.bindings(&sys.rhs);
+    let rhs_lanes_assign: Vec<TokenStream> = sys
+        .rhs
+        .iter()
+        .enumerate()
+        .map(|(i, &id)| {
+            let i = idx(i);
+            let e = b.lane_operand(id);
+            quote!(dy[#i] = #e;)
+        })
+        .collect();
+    let mut b = lane_body();
+    let jac_lanes_lets = b.bindings(&jac_roots);
+    let jac_lanes_assign: Vec<TokenStream> = nonzero
+        .iter()
+        .map(|&(k, id)| {
+            let k = idx(k);
+            let e = b.lane_operand(id);
+            quote!(jac[#k] = #e;)
+        })
+        .collect();
+    let mut b = lane_body();
+    let dt_lanes_lets = b.bindings(&sys.time_derivative);
+    let dt_lanes_assign: Vec<TokenStream> = sys
+        .time_derivative
+        .iter()
+        .enumerate()
+        .filter(|(_, &id)| a.constant(id) != Some(0.0))
+        .map(|(i, &id)| {
+            let i = idx(i);
+            let e = b.lane_operand(id);
+            quote!(dfdt[#i] = #e;)
+        })
+        .collect();
+
+    // All three at a step's start, sharing every subexpression (the mass matrix, its
+    // factors, the exps of the activations and tendons).
+    let dt_nonzero: Vec<(usize, Id)> = sys
+        .time_derivative
+        .iter()
+        .enumerate()
+        .filter(|(_, &id)| a.constant(id) != Some(0.0))
+        .map(|(i, &id)| (i, id))
+        .collect();
+    let mut all3: Vec<Id> = sys.rhs.clone();
+    all3.extend(&jac_roots);
+    all3.extend(dt_nonzero.iter().map(|&(_, id)| id));
+    let mut b = lane_body();
+    let all3_lets = b.bindings(&all3);
+    let mut all3_assign: Vec<TokenStream> = Vec::new();
+    for (i, &id) in sys.rhs.iter().enumerate() {
+        let (i, e) = (idx(i), b.lane_operand(id));
+        all3_assign.push(quote!(dy[#i] = #e;));
+    }
+    for &(k, id) in &nonzero {
+        let (k, e) = (idx(k), b.lane_operand(id));
+        all3_assign.push(quote!(jac[#k] = #e;));
+    }
+    for &(i, id) in &dt_nonzero {
+        let (i, e) = (idx(i), b.lane_operand(id));
+        all3_assign.push(quote!(dfdt[#i] = #e;));
+    }
+
     // outputs
     let mut out_roots = Vec::new();
     out_roots.extend(&sys.joint_torque);
@@ -460,6 +591,13 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
     let o_total = list(&b, &mut sys.muscles.iter().map(|m| m.total_torque));
     let o_mh = list(&b, &mut sys.muscles.iter().map(|m| m.isometric_torque));
     let o_cc = list(&b, &mut sys.muscles.iter().map(|m| m.cc_velocity));
+
+    // Muscle torques alone: what the limit checks read at every sample, without the
+    // accelerations and the rest of the outputs.
+    let torque_roots: Vec<Id> = sys.muscles.iter().map(|m| m.total_torque).collect();
+    let mut b = body(true);
+    let tq_lets = b.bindings(&torque_roots);
+    let o_tq = list(&b, &mut torque_roots.iter().copied());
 
     // energy
     let mut b = body(true);
@@ -629,6 +767,45 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
                 #(#dt_assign)*
             }
 
+            /// [`Arm::rhs`] for `L` throws at once: lane l of every argument is one throw
+            /// (same parameters, its own t, state and phases).
+            #[inline]
+            pub fn rhs_lanes<const L: usize>(&self, t: F64s<L>, y: &[F64s<L>; DIM], ph: &[MusclePhaseLanes<L>; N_MUSCLES], dy: &mut [F64s<L>; DIM]) {
+                let (p, d) = (&self.p, &self.d);
+                #rhs_lanes_lets
+                #(#rhs_lanes_assign)*
+            }
+
+            /// [`Arm::jacobian`] for `L` throws at once.
+            #[inline]
+            pub fn jacobian_lanes<const L: usize>(&self, t: F64s<L>, y: &[F64s<L>; DIM], ph: &[MusclePhaseLanes<L>; N_MUSCLES], jac: &mut [F64s<L>; DIM * DIM]) {
+                let (p, d) = (&self.p, &self.d);
+                *jac = [F64s::<L>::splat(0.0); DIM * DIM];
+                #jac_lanes_lets
+                #(#jac_lanes_assign)*
+            }
+
+            /// [`Arm::time_derivative`] for `L` throws at once.
+            #[inline]
+            pub fn time_derivative_lanes<const L: usize>(&self, t: F64s<L>, y: &[F64s<L>; DIM], ph: &[MusclePhaseLanes<L>; N_MUSCLES], dfdt: &mut [F64s<L>; DIM]) {
+                let (p, d) = (&self.p, &self.d);
+                *dfdt = [F64s::<L>::splat(0.0); DIM];
+                #unused_t
+                #dt_lanes_lets
+                #(#dt_lanes_assign)*
+            }
+
+            /// f, ∂f/∂y and ∂f/∂t for `L` throws in one pass: what a Rosenbrock step
+            /// needs at its start, for less than the three calls cost apart.
+            #[inline]
+            pub fn derivatives_lanes<const L: usize>(&self, t: F64s<L>, y: &[F64s<L>; DIM], ph: &[MusclePhaseLanes<L>; N_MUSCLES], dy: &mut [F64s<L>; DIM], jac: &mut [F64s<L>; DIM * DIM], dfdt: &mut [F64s<L>; DIM]) {
+                let (p, d) = (&self.p, &self.d);
+                *jac = [F64s::<L>::splat(0.0); DIM * DIM];
+                *dfdt = [F64s::<L>::splat(0.0); DIM];
+                #all3_lets
+                #(#all3_assign)*
+            }
+
             /// Muscle and joint quantities at (t, y).
             pub fn outputs(&self, t: f64, y: &[f64; DIM], ph: &[MusclePhase; N_MUSCLES]) -> Outputs {
                 let (p, d) = (&self.p, &self.d);
@@ -643,6 +820,14 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
                     isometric_torque_nm: [#(#o_mh),*],
                     cc_velocity_rad_s: [#(#o_cc),*],
                 }
+            }
+
+            /// Each muscle's SEC + PEC torque (N·m, action frame) at (t, y): the
+            /// `muscle_torque_nm` of [`Arm::outputs`], for less work.
+            pub fn muscle_torques(&self, t: f64, y: &[f64; DIM], ph: &[MusclePhase; N_MUSCLES]) -> [f64; N_MUSCLES] {
+                let (p, d) = (&self.p, &self.d);
+                #tq_lets
+                [#(#o_tq),*]
             }
 
             /// (kinetic, potential) energy of the chain (J); potential is zero at

@@ -222,7 +222,7 @@ impl Arena {
             _ => {}
         }
         if let Some(x) = self.constant(a) {
-            return self.num(x.powi(n));
+            return self.num(lanes::powi(x, n));
         }
         self.intern(Node::Powi(a, n))
     }
@@ -235,16 +235,16 @@ impl Arena {
     }
 
     pub fn sin(&mut self, a: Id) -> Id {
-        self.unary(a, f64::sin, Node::Sin)
+        self.unary(a, lanes::sin, Node::Sin)
     }
     pub fn cos(&mut self, a: Id) -> Id {
-        self.unary(a, f64::cos, Node::Cos)
+        self.unary(a, lanes::cos, Node::Cos)
     }
     pub fn exp(&mut self, a: Id) -> Id {
-        self.unary(a, f64::exp, Node::Exp)
+        self.unary(a, lanes::exp, Node::Exp)
     }
     pub fn ln(&mut self, a: Id) -> Id {
-        self.unary(a, f64::ln, Node::Ln)
+        self.unary(a, lanes::ln, Node::Ln)
     }
     pub fn sqrt(&mut self, a: Id) -> Id {
         self.unary(a, f64::sqrt, Node::Sqrt)
@@ -626,19 +626,19 @@ impl Scalar for f64 {
         -self
     }
     fn powi(self, n: i32) -> Self {
-        f64::powi(self, n)
+        lanes::powi(self, n)
     }
     fn sin(self) -> Self {
-        f64::sin(self)
+        lanes::sin(self)
     }
     fn cos(self) -> Self {
-        f64::cos(self)
+        lanes::cos(self)
     }
     fn exp(self) -> Self {
-        f64::exp(self)
+        lanes::exp(self)
     }
     fn ln(self) -> Self {
-        f64::ln(self)
+        lanes::ln(self)
     }
     fn sqrt(self) -> Self {
         f64::sqrt(self)

@@ -54,11 +54,19 @@
 //! allocation set per solve plus one matrix per LU); [`Rosenbrock::integrate_sized`] takes
 //! `[f64; N]` and keeps everything on the stack (nalgebra `SMatrix`), allocating nothing.
 //!
+//! # Lanes
+//!
+//! [`Rosenbrock::integrate_lanes`] runs many independent tasks `L` at a time over a
+//! [`LaneSystem`] whose f, J and ∂f/∂t evaluate all lanes in one call (lane-minor
+//! storage, `y[k][l]`), each lane with its own step size and bitwise the result of the
+//! scalar [`Rosenbrock::integrate_with`] with [`linalg::MechanicalBlocks`]; see [`lanes`].
+//!
 #![doc = include_str!("../PERFORMANCE.md")]
 // Index loops over several stage arrays at once read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
 mod error;
+pub mod lanes;
 pub mod linalg;
 mod options;
 pub mod problems;
@@ -67,6 +75,7 @@ mod system;
 pub mod tableau;
 
 pub use error::{ErrorKind, IntegrationError};
+pub use lanes::{LaneStats, LaneSystem, LaneTask};
 pub use options::{Options, Stats, Tolerance};
 pub use solver::Rosenbrock;
 pub use system::System;

@@ -54,7 +54,7 @@ fn pivots_ok(mut diag: impl Iterator<Item = f64>) -> bool {
 }
 
 /// The partial-pivoting LU of `shift·I − jac` on the stack, if its pivots are usable.
-fn stack_lu<const N: usize>(
+pub(crate) fn stack_lu<const N: usize>(
     jac: &SMatrix<f64, N, N>,
     shift: f64,
 ) -> Option<LU<f64, Const<N>, Const<N>>>

@@ -10,18 +10,18 @@ use crate::System;
 /// allocates (or, on the stack path, reserves) its own workspace.
 #[derive(Clone, Debug)]
 pub struct Rosenbrock {
-    tableau: Tableau,
-    options: Options,
+    pub(crate) tableau: Tableau,
+    pub(crate) options: Options,
     /// `same_point[i]`: stage i is evaluated at the same (t, Y) as stage i − 1, so its f
     /// value is reused (ROS3P's stage 3).
-    same_point: [bool; MAX_STAGES],
+    pub(crate) same_point: [bool; MAX_STAGES],
     /// Stages needed for the solution and the dense output alone; fixed-step solves skip
     /// the stages that only serve the error estimate (Rosenbrock23's third).
-    fixed_stages: usize,
+    pub(crate) fixed_stages: usize,
 }
 
 /// Consecutive rejected steps after which the step size is declared too small.
-const MAX_REJECTIONS: usize = 40;
+pub(crate) const MAX_REJECTIONS: usize = 40;
 
 /// State of the step-size controller within one piece.
 struct Controller {
@@ -272,7 +272,13 @@ impl Rosenbrock {
         Ok(run.stats)
     }
 
-    fn validate(&self, n: usize, t0: f64, t_end: f64, samples: &[f64]) -> Result<(), &'static str> {
+    pub(crate) fn validate(
+        &self,
+        n: usize,
+        t0: f64,
+        t_end: f64,
+        samples: &[f64],
+    ) -> Result<(), &'static str> {
         let o = &self.options;
         if !t0.is_finite() || !t_end.is_finite() {
             return Err("t0 and t_end must be finite");
@@ -315,7 +321,7 @@ impl Rosenbrock {
 }
 
 /// `sum_k (x_k / (atol_k + rtol_k max(|a_k|, |b_k|)))²`, averaged, square-rooted.
-fn weighted_rms(o: &Options, x: &[f64], a: &[f64], b: &[f64]) -> f64 {
+pub(crate) fn weighted_rms(o: &Options, x: &[f64], a: &[f64], b: &[f64]) -> f64 {
     let n = x.len();
     let mut sum = 0.0;
     for k in 0..n {

@@ -31,6 +31,15 @@ pub trait ArmDynamics {
     fn time_derivative(&self, t: f64, y: &[f64], phases: &[MusclePhase], dfdt: &mut [f64]);
     /// Each muscle's activation, torques and CC velocity at (t, y).
     fn muscle_outputs(&self, t: f64, y: &[f64], phases: &[MusclePhase], out: &mut [MuscleOutput]);
+    /// Each muscle's SEC + PEC torque (N·m, action frame), as `muscle_outputs`'s
+    /// `torque_nm`: what the limit checks need at every sample.
+    fn muscle_torques(&self, t: f64, y: &[f64], phases: &[MusclePhase], torque_nm: &mut [f64]) {
+        let mut out = vec![MuscleOutput::default(); self.n_muscles()];
+        self.muscle_outputs(t, y, phases, &mut out);
+        for (m, o) in torque_nm.iter_mut().zip(&out) {
+            *m = o.torque_nm;
+        }
+    }
 }
 
 /// One muscle at one instant. Torques are in the muscle's action frame (positive pulls
@@ -81,11 +90,14 @@ impl<D: ArmDynamics> ArmSystem<D> {
 
     /// The index of the piece that contains `t` (a boundary belongs to the later piece).
     pub fn piece_at(&self, t: f64) -> usize {
-        self.pieces
-            .iter()
-            .rposition(|p| p.start_s <= t)
-            .unwrap_or(0)
+        piece_at(&self.pieces, t)
     }
+}
+
+/// The index of the piece of `pieces` that contains `t` (a boundary belongs to the later
+/// piece; a time before the first piece gives the first).
+pub fn piece_at(pieces: &[Piece], t: f64) -> usize {
+    pieces.iter().rposition(|p| p.start_s <= t).unwrap_or(0)
 }
 
 /// (θ0, θ̇0, c0 = s·θ0 for each muscle): zero SEC stretch at t = 0.

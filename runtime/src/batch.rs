@@ -139,37 +139,68 @@ pub fn solver_of(plan: &Plan) -> Result<Rosenbrock, String> {
     ))
 }
 
-/// Simulate throw `index` of a plan. Never panics on bad inputs: they come back as a
-/// failed row.
+/// Simulate throw `index` of a plan on its own (scalar integrator). Never panics on bad
+/// inputs: they come back as a failed row. [`run_range`] gives the same rows for many.
 pub fn run_one(plan: &Plan, solver: &Rosenbrock, index: usize) -> Row {
     let values = plan.values(index);
     let outcome = match plan.model(index) {
         Err(e) => Outcome::Failed(format!("invalid inputs: {e}")),
         Ok(model) => match Arm::from_model(&model) {
             Err(e) => Outcome::Failed(e.to_string()),
-            Ok(arm) => match simulate(&model, arm, &model.schedule, solver, Detail::Summary) {
-                Err(e) => Outcome::Failed(e.to_string()),
-                Ok(th) => Outcome::Done {
-                    release_time_s: th.release_time_s,
-                    range_m: th.range_m,
-                    release_speed_m_s: th.release_speed_m_s,
-                    release_angle_deg: th.release_angle_deg,
-                    acceptable: th.acceptable,
-                    first_violation: th
-                        .violations
-                        .first()
-                        .map(|v| v.to_string())
-                        .unwrap_or_default(),
-                    work: th.work,
-                    release_at_end: th.release_at_end,
-                },
-            },
+            Ok(arm) => outcome_of(simulate(
+                &model,
+                arm,
+                &model.schedule,
+                solver,
+                Detail::Summary,
+            )),
         },
     };
     Row {
         index,
         values,
         outcome,
+    }
+}
+
+/// The rows of throws `range` of a plan, integrated [`crate::lane_throws::LANES`] at a
+/// time in SIMD lanes ([`crate::lane_throws::simulate_many`]); row for row what
+/// [`run_one`] gives.
+pub fn run_range(plan: &Plan, solver: &Rosenbrock, range: std::ops::Range<usize>) -> Vec<Row> {
+    let models: Vec<Result<model_spec::Model, String>> =
+        range.clone().map(|i| plan.model(i)).collect();
+    let valid: Vec<&model_spec::Model> = models.iter().flatten().collect();
+    let mut throws = crate::lane_throws::simulate_many(&valid, solver).into_iter();
+    range
+        .zip(&models)
+        .map(|(index, model)| Row {
+            index,
+            values: plan.values(index),
+            outcome: match model {
+                Err(e) => Outcome::Failed(format!("invalid inputs: {e}")),
+                Ok(_) => outcome_of(throws.next().expect("one result per valid model")),
+            },
+        })
+        .collect()
+}
+
+fn outcome_of(throw: Result<crate::throw::Throw, crate::throw::ThrowError>) -> Outcome {
+    match throw {
+        Err(e) => Outcome::Failed(e.to_string()),
+        Ok(th) => Outcome::Done {
+            release_time_s: th.release_time_s,
+            range_m: th.range_m,
+            release_speed_m_s: th.release_speed_m_s,
+            release_angle_deg: th.release_angle_deg,
+            acceptable: th.acceptable,
+            first_violation: th
+                .violations
+                .first()
+                .map(|v| v.to_string())
+                .unwrap_or_default(),
+            work: th.work,
+            release_at_end: th.release_at_end,
+        },
     }
 }
 
@@ -448,13 +479,18 @@ pub fn run(plan: &Plan, out: &Path, opts: &RunOptions) -> Result<Summary, BatchE
     let mut done_now = 0usize;
     // Chunks long enough to keep every thread busy, short enough that an interruption
     // loses little and progress is smooth.
-    let chunk = (threads * 16).max(16);
+    let chunk = (threads * 16 * crate::lane_throws::LANES).max(16);
     while next < range.end {
         let end = (next + chunk).min(range.end);
+        // Blocks of a few lane-fulls per task: enough to keep the lanes busy, small
+        // enough to share the chunk among the threads.
+        let block = 4 * crate::lane_throws::LANES;
         let rows: Vec<Row> = pool.install(|| {
             (next..end)
+                .step_by(block)
+                .collect::<Vec<_>>()
                 .into_par_iter()
-                .map(|i| run_one(plan, &solver, i))
+                .flat_map_iter(|b| run_range(plan, &solver, b..(b + block).min(end)))
                 .collect()
         });
         let mut text = String::new();

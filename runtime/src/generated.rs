@@ -31,7 +31,8 @@ macro_rules! generated_model {
         $(#[$doc])*
         pub mod $name {
             #![allow(clippy::all, clippy::pedantic)]
-            use crate::schedule::MusclePhase;
+            use crate::schedule::{MusclePhase, MusclePhaseLanes};
+            use lanes::{F64s, Mask};
             include!(concat!(env!("OUT_DIR"), "/", $file));
 
             impl Arm {
@@ -72,6 +73,10 @@ macro_rules! generated_model {
                 }
                 fn time_derivative(&self, t: f64, y: &[f64], ph: &[super::MusclePhase], dfdt: &mut [f64]) {
                     Arm::time_derivative(self, t, y.try_into().unwrap(), ph.try_into().unwrap(), dfdt.try_into().unwrap())
+                }
+                fn muscle_torques(&self, t: f64, y: &[f64], ph: &[super::MusclePhase], torque_nm: &mut [f64]) {
+                    let m = Arm::muscle_torques(self, t, y.try_into().unwrap(), ph.try_into().unwrap());
+                    torque_nm.copy_from_slice(&m);
                 }
                 fn muscle_outputs(
                     &self,

@@ -7,6 +7,7 @@ pub mod batch;
 pub mod experiment;
 pub mod generated;
 pub mod kinematics;
+pub mod lane_throws;
 pub mod optimize;
 pub mod reference;
 pub mod schedule;

@@ -5,6 +5,7 @@
 //! steps exactly onto each piece boundary, so no stage ever sees another piece's regime.
 //! See docs/model.md, "Schedule and pieces".
 
+use lanes::{F64s, Mask};
 use model_spec::{Activation, Model};
 
 /// One muscle's state of activation within one piece.
@@ -37,6 +38,49 @@ impl MusclePhase {
     /// Activation at time `t_s`.
     pub fn activation(&self, t_s: f64) -> f64 {
         self.base + self.amp * (-(t_s - self.t0_s) / self.tau_s).exp()
+    }
+}
+
+/// The phases of one muscle in `L` throws at once, for the generated lane functions
+/// (`Arm::rhs_lanes`): lane l holds the [`MusclePhase`] in force in throw l.
+/// `reset_cc` is not here: it acts on entering a piece, one throw at a time.
+#[derive(Debug, Clone, Copy)]
+pub struct MusclePhaseLanes<const L: usize> {
+    pub active: Mask<L>,
+    pub base: F64s<L>,
+    pub amp: F64s<L>,
+    /// s.
+    pub t0_s: F64s<L>,
+    /// s; > 0 in every lane.
+    pub tau_s: F64s<L>,
+}
+
+impl<const L: usize> Default for MusclePhaseLanes<L> {
+    fn default() -> Self {
+        let mut p = MusclePhaseLanes {
+            active: Mask::splat(false),
+            base: F64s::splat(0.0),
+            amp: F64s::splat(0.0),
+            t0_s: F64s::splat(0.0),
+            tau_s: F64s::splat(1.0),
+        };
+        for l in 0..L {
+            p.set_lane(l, &MusclePhase::PASSIVE);
+        }
+        p
+    }
+}
+
+impl<const L: usize> MusclePhaseLanes<L> {
+    /// Puts `phase` into lane `lane`.
+    pub fn set_lane(&mut self, lane: usize, phase: &MusclePhase) {
+        let mut active = self.active.to_array();
+        active[lane] = phase.active;
+        self.active = Mask::from_array(active);
+        self.base.0[lane] = phase.base;
+        self.amp.0[lane] = phase.amp;
+        self.t0_s.0[lane] = phase.t0_s;
+        self.tau_s.0[lane] = phase.tau_s;
     }
 }
 

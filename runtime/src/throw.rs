@@ -9,7 +9,7 @@ use rosenbrock::linalg::MechanicalBlocks;
 use rosenbrock::{IntegrationError, Rosenbrock};
 use serde::Serialize;
 
-use crate::arm::{initial_state, ArmDynamics, ArmSystem, MuscleOutput};
+use crate::arm::{initial_state, ArmDynamics, ArmSystem};
 use crate::kinematics::{projectile_range, Chain};
 use crate::schedule::{model_pieces, MusclePhase, Piece, Schedule};
 
@@ -271,6 +271,18 @@ pub fn evaluate<D: ArmDynamics>(
     traj: &Trajectory,
     per: usize,
 ) -> Throw {
+    evaluate_with(model, &system.dynamics, system.pieces(), traj, per)
+}
+
+/// [`evaluate`] for a motion integrated through `pieces` with the equations `dynamics`
+/// (the lane integrator keeps them per throw, not in an [`ArmSystem`]).
+pub fn evaluate_with<D: ArmDynamics>(
+    model: &Model,
+    dynamics: &D,
+    pieces: &[Piece],
+    traj: &Trajectory,
+    per: usize,
+) -> Throw {
     let chain = Chain::from_model(model);
     let n = model.n_segments();
     let g = model.gravity_m_s2;
@@ -313,7 +325,7 @@ pub fn evaluate<D: ArmDynamics>(
         }),
     };
     let nm = model.n_muscles();
-    let mut out = vec![MuscleOutput::default(); nm];
+    let mut torque = vec![0.0; nm];
     let mut peak = vec![(0.0f64, 0.0f64); nm];
     // On the release grid only (every `per`-th sample), as the thesis checks its 1 ms
     // samples: a throw is judged the same whether or not finer samples were kept for
@@ -329,10 +341,10 @@ pub fn evaluate<D: ArmDynamics>(
                 note(format!("{} max_angle_rad", s.joint.name), hi, t, y[j] - hi);
             }
         }
-        let phases = &system.pieces()[system.piece_at(t)].muscles;
-        system.dynamics.muscle_outputs(t, y, phases, &mut out);
+        let phases = &pieces[crate::arm::piece_at(pieces, t)].muscles;
+        dynamics.muscle_torques(t, y, phases, &mut torque);
         for (i, mu) in model.muscles.iter().enumerate() {
-            let m = out[i].torque_nm.abs();
+            let m = torque[i].abs();
             if m > peak[i].0 {
                 peak[i] = (m, t);
             }

@@ -107,6 +107,34 @@ fn results_do_not_depend_on_the_thread_count() {
 }
 
 #[test]
+fn lane_rows_equal_the_rows_of_throws_run_alone() {
+    // `batch::run` integrates in SIMD lanes; `run_one` one throw at a time. Mixed
+    // parameter sets, an invalid throw and a failing one included.
+    let p = plan(
+        r#"Experiment(
+        name: "mixed",
+        set: ["throw.end_time_s=0.42"],
+        grid: [
+            List(var: "set:muscles.SE.mmax_nm", values: [80, 1e12, 85]),
+            List(var: "WE.off_s", values: [0.25, 0.01]),
+            Range(var: "EE.on_s", from: 0.26, to: 0.29, step: 0.01),
+        ],
+    )"#,
+    );
+    let solver = batch::solver_of(&p).unwrap();
+    let lanes = batch::run_range(&p, &solver, 0..p.len());
+    for (i, row) in lanes.iter().enumerate() {
+        let alone = batch::run_one(&p, &solver, i);
+        assert_eq!(row.to_csv(), alone.to_csv(), "throw {i}");
+    }
+    assert_eq!(lanes.len(), 24);
+    let csv: Vec<String> = lanes.iter().map(|r| r.to_csv()).collect();
+    assert!(csv.iter().any(|r| r.contains(",ok,")), "{csv:?}");
+    assert!(csv.iter().any(|r| r.contains(",failed,")), "{csv:?}");
+    assert!(csv.iter().any(|r| r.contains("invalid inputs")), "{csv:?}");
+}
+
+#[test]
 fn a_killed_batch_resumes_to_the_same_file() {
     let p = plan(SMALL);
     let dir = tmp("resume");

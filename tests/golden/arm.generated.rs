@@ -511,30 +511,30 @@ impl Derived {
         let t7 = p.hand_mass_kg
             * (p.hand_cm_from_proximal_m * p.hand_cm_from_proximal_m);
         let mass_22 = p.hand_inertia_about_cm_kg_m2 + t7;
-        let se_k1sec = p.se_mmax_nm / (p.se_sesh.exp() + -1.0);
+        let se_k1sec = p.se_mmax_nm / (lanes::exp(p.se_sesh) + -1.0);
         let se_k2sec = p.se_sesh / p.se_sexm_rad;
         let t8 = 1.0 - p.lengthening_pole_fraction;
-        let se_k1pec = p.se_mmax_nm / 3.0 / (-1.0 + p.se_pesh.exp());
+        let se_k1pec = p.se_mmax_nm / 3.0 / (-1.0 + lanes::exp(p.se_pesh));
         let se_k2pec = p.se_pesh / p.se_pexm_rad;
-        let sf_k1sec = p.sf_mmax_nm / (-1.0 + p.sf_sesh.exp());
+        let sf_k1sec = p.sf_mmax_nm / (-1.0 + lanes::exp(p.sf_sesh));
         let sf_k2sec = p.sf_sesh / p.sf_sexm_rad;
-        let sf_k1pec = p.sf_mmax_nm / 3.0 / (-1.0 + p.sf_pesh.exp());
+        let sf_k1pec = p.sf_mmax_nm / 3.0 / (-1.0 + lanes::exp(p.sf_pesh));
         let sf_k2pec = p.sf_pesh / p.sf_pexm_rad;
-        let ee_k1sec = p.ee_mmax_nm / (-1.0 + p.ee_sesh.exp());
+        let ee_k1sec = p.ee_mmax_nm / (-1.0 + lanes::exp(p.ee_sesh));
         let ee_k2sec = p.ee_sesh / p.ee_sexm_rad;
-        let ee_k1pec = p.ee_mmax_nm / 3.0 / (-1.0 + p.ee_pesh.exp());
+        let ee_k1pec = p.ee_mmax_nm / 3.0 / (-1.0 + lanes::exp(p.ee_pesh));
         let ee_k2pec = p.ee_pesh / p.ee_pexm_rad;
-        let ef_k1sec = p.ef_mmax_nm / (-1.0 + p.ef_sesh.exp());
+        let ef_k1sec = p.ef_mmax_nm / (-1.0 + lanes::exp(p.ef_sesh));
         let ef_k2sec = p.ef_sesh / p.ef_sexm_rad;
-        let ef_k1pec = p.ef_mmax_nm / 3.0 / (-1.0 + p.ef_pesh.exp());
+        let ef_k1pec = p.ef_mmax_nm / 3.0 / (-1.0 + lanes::exp(p.ef_pesh));
         let ef_k2pec = p.ef_pesh / p.ef_pexm_rad;
-        let wf_k1sec = p.wf_mmax_nm / (-1.0 + p.wf_sesh.exp());
+        let wf_k1sec = p.wf_mmax_nm / (-1.0 + lanes::exp(p.wf_sesh));
         let wf_k2sec = p.wf_sesh / p.wf_sexm_rad;
-        let wf_k1pec = p.wf_mmax_nm / 3.0 / (-1.0 + p.wf_pesh.exp());
+        let wf_k1pec = p.wf_mmax_nm / 3.0 / (-1.0 + lanes::exp(p.wf_pesh));
         let wf_k2pec = p.wf_pesh / p.wf_pexm_rad;
-        let we_k1sec = p.we_mmax_nm / (-1.0 + p.we_sesh.exp());
+        let we_k1sec = p.we_mmax_nm / (-1.0 + lanes::exp(p.we_sesh));
         let we_k2sec = p.we_sesh / p.we_sexm_rad;
-        let we_k1pec = p.we_mmax_nm / 3.0 / (-1.0 + p.we_pesh.exp());
+        let we_k1pec = p.we_mmax_nm / 3.0 / (-1.0 + lanes::exp(p.we_pesh));
         let we_k2pec = p.we_pesh / p.we_pexm_rad;
         Derived {
             c0: t1,
@@ -574,7 +574,7 @@ impl Derived {
             c21: 1.0 + p.mvshl * p.se_mvsh,
             c22: p.mvml + -1.0,
             c23: p.lengthening_pole_fraction / t8,
-            c24: t8.powi(2),
+            c24: lanes::powi(t8, 2),
             se_k1pec: se_k1pec,
             se_k2pec: se_k2pec,
             sf_k1sec: sf_k1sec,
@@ -692,9 +692,9 @@ impl Arm {
         let t1 = y[3] + y[4];
         let t2 = y[5] + t1;
         let t3 = y[3] * t1;
-        let (s4, c4) = y[1].sin_cos();
-        let (s5, c5) = y[2].sin_cos();
-        let (s6, c6) = y[0].sin_cos();
+        let (s4, c4) = lanes::sin_cos(y[1]);
+        let (s5, c5) = lanes::sin_cos(y[2]);
+        let (s6, c6) = lanes::sin_cos(y[0]);
         let t7 = d.c8 * c5;
         let t8 = 2.0 * t7;
         let t9 = c4 * d.c5;
@@ -731,7 +731,7 @@ impl Arm {
         let t34 = -(d.c12 * (p.forearm_length_m * t30));
         let t35 = -t;
         let se_activation = if ph[0].active {
-            ph[0].base + ph[0].amp * ((ph[0].t0_s + t35) / ph[0].tau_s).exp()
+            ph[0].base + ph[0].amp * lanes::exp((ph[0].t0_s + t35) / ph[0].tau_s)
         } else {
             0.0
         };
@@ -739,7 +739,7 @@ impl Arm {
         let se_sec_torque_active = se_activation * d.se_k1sec
             * (-1.0
                 + (if ph[0].active {
-                    (se_sec_stretch * d.se_k2sec).exp()
+                    lanes::exp(se_sec_stretch * d.se_k2sec)
                 } else {
                     1.0
                 }));
@@ -747,7 +747,7 @@ impl Arm {
         let t37 = p.se_mmax_nm
             * (se_activation
                 * ((if ph[0].active {
-                    (-(t36 / p.se_mxsh_rad).powi(2)).exp()
+                    lanes::exp(-lanes::powi(t36 / p.se_mxsh_rad, 2))
                 } else {
                     0.0
                 }) + p.se_mxsl_per_rad * t36));
@@ -776,11 +776,11 @@ impl Arm {
         };
         let se_sec_torque = if ph[0].active { se_sec_torque_active } else { 0.0 };
         let t42 = y[0] + d.c18;
-        let se_pec_torque = d.se_k1pec * (-1.0 + (-(t42 * d.se_k2pec)).exp())
+        let se_pec_torque = d.se_k1pec * (-1.0 + lanes::exp(-(t42 * d.se_k2pec)))
             - p.se_pesl_nm_per_rad * t42;
         let se_torque = se_sec_torque + se_pec_torque;
         let sf_activation = if ph[1].active {
-            ph[1].base + ph[1].amp * ((ph[1].t0_s + t35) / ph[1].tau_s).exp()
+            ph[1].base + ph[1].amp * lanes::exp((ph[1].t0_s + t35) / ph[1].tau_s)
         } else {
             0.0
         };
@@ -788,7 +788,7 @@ impl Arm {
         let sf_sec_torque_active = sf_activation * d.sf_k1sec
             * (-1.0
                 + (if ph[1].active {
-                    (sf_sec_stretch * d.sf_k2sec).exp()
+                    lanes::exp(sf_sec_stretch * d.sf_k2sec)
                 } else {
                     1.0
                 }));
@@ -796,7 +796,7 @@ impl Arm {
         let t44 = p.sf_mmax_nm
             * (sf_activation
                 * ((if ph[1].active {
-                    (-(t43 / p.sf_mxsh_rad).powi(2)).exp()
+                    lanes::exp(-lanes::powi(t43 / p.sf_mxsh_rad, 2))
                 } else {
                     0.0
                 }) + p.sf_mxsl_per_rad * t43));
@@ -824,11 +824,11 @@ impl Arm {
             -y[3]
         };
         let sf_sec_torque = if ph[1].active { sf_sec_torque_active } else { 0.0 };
-        let sf_pec_torque = d.sf_k1pec * (-1.0 + (t42 * d.sf_k2pec).exp())
+        let sf_pec_torque = d.sf_k1pec * (-1.0 + lanes::exp(t42 * d.sf_k2pec))
             + p.sf_pesl_nm_per_rad * t42;
         let sf_torque = sf_sec_torque + sf_pec_torque;
         let ee_activation = if ph[2].active {
-            ph[2].base + ph[2].amp * ((ph[2].t0_s + t35) / ph[2].tau_s).exp()
+            ph[2].base + ph[2].amp * lanes::exp((ph[2].t0_s + t35) / ph[2].tau_s)
         } else {
             0.0
         };
@@ -836,7 +836,7 @@ impl Arm {
         let ee_sec_torque_active = ee_activation * d.ee_k1sec
             * (-1.0
                 + (if ph[2].active {
-                    (ee_sec_stretch * d.ee_k2sec).exp()
+                    lanes::exp(ee_sec_stretch * d.ee_k2sec)
                 } else {
                     1.0
                 }));
@@ -844,7 +844,7 @@ impl Arm {
         let t50 = p.ee_mmax_nm
             * (ee_activation
                 * ((if ph[2].active {
-                    (-(t49 / p.ee_mxsh_rad).powi(2)).exp()
+                    lanes::exp(-lanes::powi(t49 / p.ee_mxsh_rad, 2))
                 } else {
                     0.0
                 }) + p.ee_mxsl_per_rad * t49));
@@ -873,11 +873,11 @@ impl Arm {
         };
         let ee_sec_torque = if ph[2].active { ee_sec_torque_active } else { 0.0 };
         let t55 = y[1] + d.c36;
-        let ee_pec_torque = d.ee_k1pec * (-1.0 + (-(t55 * d.ee_k2pec)).exp())
+        let ee_pec_torque = d.ee_k1pec * (-1.0 + lanes::exp(-(t55 * d.ee_k2pec)))
             - p.ee_pesl_nm_per_rad * t55;
         let ee_torque = ee_sec_torque + ee_pec_torque;
         let ef_activation = if ph[3].active {
-            ph[3].base + ph[3].amp * ((ph[3].t0_s + t35) / ph[3].tau_s).exp()
+            ph[3].base + ph[3].amp * lanes::exp((ph[3].t0_s + t35) / ph[3].tau_s)
         } else {
             0.0
         };
@@ -885,7 +885,7 @@ impl Arm {
         let ef_sec_torque_active = ef_activation * d.ef_k1sec
             * (-1.0
                 + (if ph[3].active {
-                    (ef_sec_stretch * d.ef_k2sec).exp()
+                    lanes::exp(ef_sec_stretch * d.ef_k2sec)
                 } else {
                     1.0
                 }));
@@ -893,7 +893,7 @@ impl Arm {
         let t57 = p.ef_mmax_nm
             * (ef_activation
                 * ((if ph[3].active {
-                    (-(t56 / p.ef_mxsh_rad).powi(2)).exp()
+                    lanes::exp(-lanes::powi(t56 / p.ef_mxsh_rad, 2))
                 } else {
                     0.0
                 }) + p.ef_mxsl_per_rad * t56));
@@ -921,11 +921,11 @@ impl Arm {
             -y[4]
         };
         let ef_sec_torque = if ph[3].active { ef_sec_torque_active } else { 0.0 };
-        let ef_pec_torque = d.ef_k1pec * (-1.0 + (t55 * d.ef_k2pec).exp())
+        let ef_pec_torque = d.ef_k1pec * (-1.0 + lanes::exp(t55 * d.ef_k2pec))
             + p.ef_pesl_nm_per_rad * t55;
         let ef_torque = ef_sec_torque + ef_pec_torque;
         let wf_activation = if ph[4].active {
-            ph[4].base + ph[4].amp * ((ph[4].t0_s + t35) / ph[4].tau_s).exp()
+            ph[4].base + ph[4].amp * lanes::exp((ph[4].t0_s + t35) / ph[4].tau_s)
         } else {
             0.0
         };
@@ -933,7 +933,7 @@ impl Arm {
         let wf_sec_torque_active = wf_activation * d.wf_k1sec
             * (-1.0
                 + (if ph[4].active {
-                    (wf_sec_stretch * d.wf_k2sec).exp()
+                    lanes::exp(wf_sec_stretch * d.wf_k2sec)
                 } else {
                     1.0
                 }));
@@ -941,7 +941,7 @@ impl Arm {
         let t63 = p.wf_mmax_nm
             * (wf_activation
                 * ((if ph[4].active {
-                    (-(t62 / p.wf_mxsh_rad).powi(2)).exp()
+                    lanes::exp(-lanes::powi(t62 / p.wf_mxsh_rad, 2))
                 } else {
                     0.0
                 }) + p.wf_mxsl_per_rad * t62));
@@ -970,11 +970,11 @@ impl Arm {
         };
         let wf_sec_torque = if ph[4].active { wf_sec_torque_active } else { 0.0 };
         let t68 = y[2] + d.c51;
-        let wf_pec_torque = d.wf_k1pec * (-1.0 + (-(t68 * d.wf_k2pec)).exp())
+        let wf_pec_torque = d.wf_k1pec * (-1.0 + lanes::exp(-(t68 * d.wf_k2pec)))
             - p.wf_pesl_nm_per_rad * t68;
         let wf_torque = wf_sec_torque + wf_pec_torque;
         let we_activation = if ph[5].active {
-            ph[5].base + ph[5].amp * ((ph[5].t0_s + t35) / ph[5].tau_s).exp()
+            ph[5].base + ph[5].amp * lanes::exp((ph[5].t0_s + t35) / ph[5].tau_s)
         } else {
             0.0
         };
@@ -982,7 +982,7 @@ impl Arm {
         let we_sec_torque_active = we_activation * d.we_k1sec
             * (-1.0
                 + (if ph[5].active {
-                    (we_sec_stretch * d.we_k2sec).exp()
+                    lanes::exp(we_sec_stretch * d.we_k2sec)
                 } else {
                     1.0
                 }));
@@ -990,7 +990,7 @@ impl Arm {
         let t70 = p.we_mmax_nm
             * (we_activation
                 * ((if ph[5].active {
-                    (-(t69 / p.we_mxsh_rad).powi(2)).exp()
+                    lanes::exp(-lanes::powi(t69 / p.we_mxsh_rad, 2))
                 } else {
                     0.0
                 }) + p.we_mxsl_per_rad * t69));
@@ -1018,7 +1018,7 @@ impl Arm {
             -y[5]
         };
         let we_sec_torque = if ph[5].active { we_sec_torque_active } else { 0.0 };
-        let we_pec_torque = d.we_k1pec * (-1.0 + (t68 * d.we_k2pec).exp())
+        let we_pec_torque = d.we_k1pec * (-1.0 + lanes::exp(t68 * d.we_k2pec))
             + p.we_pesl_nm_per_rad * t68;
         let we_torque = we_sec_torque + we_pec_torque;
         let shoulder_muscle_torque = se_torque - sf_torque;
@@ -1035,7 +1035,7 @@ impl Arm {
         let t76 = 1.0 / mass_00;
         let t77 = mass_01 * t76;
         let t78 = mass_02 * t76;
-        let t79 = mass_11 - mass_00 * t77.powi(2);
+        let t79 = mass_11 - mass_00 * lanes::powi(t77, 2);
         let t80 = 1.0 / t79;
         let t81 = t80 * (mass_12 - mass_00 * (t77 * t78));
         let t82 = elbow_muscle_torque - p.elbow_viscosity_nm_s_per_rad * y[4]
@@ -1046,7 +1046,7 @@ impl Arm {
                             + (t3 * d.c5 * s4 + (-2.0 * t20 - t14 * t18))))))
             - (t31 + t33 + t34) - t75 * t77;
         let wrist_acceleration = 1.0
-            / (d.mass_22 - mass_00 * t78.powi(2) - t79 * t81.powi(2))
+            / (d.mass_22 - mass_00 * lanes::powi(t78, 2) - t79 * lanes::powi(t81, 2))
             * (t32
                 + (wrist_muscle_torque - p.wrist_viscosity_nm_s_per_rad * y[5]
                     - (t16 * t27 + (t29 + (d.c8 * (t1 * t2) * s5 - t20)) - t13 * t23))
@@ -1081,13 +1081,13 @@ impl Arm {
         let t1 = y[3] + y[4];
         let t2 = y[5] + t1;
         let t3 = y[3] * t1;
-        let (s4, c4) = y[1].sin_cos();
+        let (s4, c4) = lanes::sin_cos(y[1]);
         let t5 = d.c2 * t3;
         let t6 = t3 * d.c5;
         let t7 = d.c6 * (y[3] * t2);
-        let (s8, c8) = y[2].sin_cos();
+        let (s8, c8) = lanes::sin_cos(y[2]);
         let t9 = d.c8 * (t1 * t2);
-        let (s10, c10) = y[0].sin_cos();
+        let (s10, c10) = lanes::sin_cos(y[0]);
         let t11 = p.upper_arm_length_m * c10;
         let t12 = y[3] + t1;
         let t13 = d.c8 * c8;
@@ -1140,17 +1140,17 @@ impl Arm {
         let t55 = d.c12 * (p.hand_cm_from_proximal_m * (t50 - s8 * t47));
         let t56 = -t;
         let se_activation = if ph[0].active {
-            ph[0].base + ph[0].amp * ((ph[0].t0_s + t56) / ph[0].tau_s).exp()
+            ph[0].base + ph[0].amp * lanes::exp((ph[0].t0_s + t56) / ph[0].tau_s)
         } else {
             0.0
         };
         let se_sec_stretch = y[6] - y[0];
         let t57 = se_activation * d.se_k1sec;
-        let t58 = (se_sec_stretch * d.se_k2sec).exp();
+        let t58 = lanes::exp(se_sec_stretch * d.se_k2sec);
         let se_sec_torque_active = t57 * (-1.0 + (if ph[0].active { t58 } else { 1.0 }));
         let t59 = p.shoulder_flexion_sign * (y[6] + d.c18) + d.c19;
         let t60 = t59 / p.se_mxsh_rad;
-        let t61 = (-t60.powi(2)).exp();
+        let t61 = lanes::exp(-lanes::powi(t60, 2));
         let t62 = p.se_mmax_nm
             * (se_activation
                 * ((if ph[0].active { t61 } else { 0.0 }) + p.se_mxsl_per_rad * t59));
@@ -1176,21 +1176,21 @@ impl Arm {
         let t77 = se_sec_torque_active < se_isometric_torque;
         let se_sec_torque = if ph[0].active { se_sec_torque_active } else { 0.0 };
         let t78 = y[0] + d.c18;
-        let t79 = (-(t78 * d.se_k2pec)).exp();
+        let t79 = lanes::exp(-(t78 * d.se_k2pec));
         let se_pec_torque = d.se_k1pec * (-1.0 + t79) - p.se_pesl_nm_per_rad * t78;
         let se_torque = se_sec_torque + se_pec_torque;
         let sf_activation = if ph[1].active {
-            ph[1].base + ph[1].amp * ((ph[1].t0_s + t56) / ph[1].tau_s).exp()
+            ph[1].base + ph[1].amp * lanes::exp((ph[1].t0_s + t56) / ph[1].tau_s)
         } else {
             0.0
         };
         let sf_sec_stretch = y[0] + y[7];
         let t80 = sf_activation * d.sf_k1sec;
-        let t81 = (sf_sec_stretch * d.sf_k2sec).exp();
+        let t81 = lanes::exp(sf_sec_stretch * d.sf_k2sec);
         let sf_sec_torque_active = t80 * (-1.0 + (if ph[1].active { t81 } else { 1.0 }));
         let t82 = p.shoulder_flexion_sign * (d.c18 - y[7]) + d.c29;
         let t83 = t82 / p.sf_mxsh_rad;
-        let t84 = (-t83.powi(2)).exp();
+        let t84 = lanes::exp(-lanes::powi(t83, 2));
         let t85 = p.sf_mmax_nm
             * (sf_activation
                 * ((if ph[1].active { t84 } else { 0.0 }) + p.sf_mxsl_per_rad * t82));
@@ -1215,22 +1215,22 @@ impl Arm {
         let t99 = t93 < t96;
         let t100 = sf_sec_torque_active < sf_isometric_torque;
         let sf_sec_torque = if ph[1].active { sf_sec_torque_active } else { 0.0 };
-        let t101 = (t78 * d.sf_k2pec).exp();
+        let t101 = lanes::exp(t78 * d.sf_k2pec);
         let sf_pec_torque = d.sf_k1pec * (-1.0 + t101) + p.sf_pesl_nm_per_rad * t78;
         let sf_torque = sf_sec_torque + sf_pec_torque;
         let ee_activation = if ph[2].active {
-            ph[2].base + ph[2].amp * ((ph[2].t0_s + t56) / ph[2].tau_s).exp()
+            ph[2].base + ph[2].amp * lanes::exp((ph[2].t0_s + t56) / ph[2].tau_s)
         } else {
             0.0
         };
         let ee_sec_stretch = y[8] - y[1];
         let t102 = ee_activation * d.ee_k1sec;
-        let t103 = (ee_sec_stretch * d.ee_k2sec).exp();
+        let t103 = lanes::exp(ee_sec_stretch * d.ee_k2sec);
         let ee_sec_torque_active = t102
             * (-1.0 + (if ph[2].active { t103 } else { 1.0 }));
         let t104 = p.elbow_flexion_sign * (y[8] + d.c36) + d.c37;
         let t105 = t104 / p.ee_mxsh_rad;
-        let t106 = (-t105.powi(2)).exp();
+        let t106 = lanes::exp(-lanes::powi(t105, 2));
         let t107 = p.ee_mmax_nm
             * (ee_activation
                 * ((if ph[2].active { t106 } else { 0.0 }) + p.ee_mxsl_per_rad * t104));
@@ -1256,22 +1256,22 @@ impl Arm {
         let t122 = ee_sec_torque_active < ee_isometric_torque;
         let ee_sec_torque = if ph[2].active { ee_sec_torque_active } else { 0.0 };
         let t123 = y[1] + d.c36;
-        let t124 = (-(t123 * d.ee_k2pec)).exp();
+        let t124 = lanes::exp(-(t123 * d.ee_k2pec));
         let ee_pec_torque = d.ee_k1pec * (-1.0 + t124) - p.ee_pesl_nm_per_rad * t123;
         let ee_torque = ee_sec_torque + ee_pec_torque;
         let ef_activation = if ph[3].active {
-            ph[3].base + ph[3].amp * ((ph[3].t0_s + t56) / ph[3].tau_s).exp()
+            ph[3].base + ph[3].amp * lanes::exp((ph[3].t0_s + t56) / ph[3].tau_s)
         } else {
             0.0
         };
         let ef_sec_stretch = y[1] + y[9];
         let t125 = ef_activation * d.ef_k1sec;
-        let t126 = (ef_sec_stretch * d.ef_k2sec).exp();
+        let t126 = lanes::exp(ef_sec_stretch * d.ef_k2sec);
         let ef_sec_torque_active = t125
             * (-1.0 + (if ph[3].active { t126 } else { 1.0 }));
         let t127 = p.elbow_flexion_sign * (d.c36 - y[9]) + d.c44;
         let t128 = t127 / p.ef_mxsh_rad;
-        let t129 = (-t128.powi(2)).exp();
+        let t129 = lanes::exp(-lanes::powi(t128, 2));
         let t130 = p.ef_mmax_nm
             * (ef_activation
                 * ((if ph[3].active { t129 } else { 0.0 }) + p.ef_mxsl_per_rad * t127));
@@ -1296,22 +1296,22 @@ impl Arm {
         let t144 = t138 < t141;
         let t145 = ef_sec_torque_active < ef_isometric_torque;
         let ef_sec_torque = if ph[3].active { ef_sec_torque_active } else { 0.0 };
-        let t146 = (t123 * d.ef_k2pec).exp();
+        let t146 = lanes::exp(t123 * d.ef_k2pec);
         let ef_pec_torque = d.ef_k1pec * (-1.0 + t146) + p.ef_pesl_nm_per_rad * t123;
         let ef_torque = ef_sec_torque + ef_pec_torque;
         let wf_activation = if ph[4].active {
-            ph[4].base + ph[4].amp * ((ph[4].t0_s + t56) / ph[4].tau_s).exp()
+            ph[4].base + ph[4].amp * lanes::exp((ph[4].t0_s + t56) / ph[4].tau_s)
         } else {
             0.0
         };
         let wf_sec_stretch = y[10] - y[2];
         let t147 = wf_activation * d.wf_k1sec;
-        let t148 = (wf_sec_stretch * d.wf_k2sec).exp();
+        let t148 = lanes::exp(wf_sec_stretch * d.wf_k2sec);
         let wf_sec_torque_active = t147
             * (-1.0 + (if ph[4].active { t148 } else { 1.0 }));
         let t149 = p.wrist_flexion_sign * (y[10] + d.c51) + d.c52;
         let t150 = t149 / p.wf_mxsh_rad;
-        let t151 = (-t150.powi(2)).exp();
+        let t151 = lanes::exp(-lanes::powi(t150, 2));
         let t152 = p.wf_mmax_nm
             * (wf_activation
                 * ((if ph[4].active { t151 } else { 0.0 }) + p.wf_mxsl_per_rad * t149));
@@ -1337,22 +1337,22 @@ impl Arm {
         let t167 = wf_sec_torque_active < wf_isometric_torque;
         let wf_sec_torque = if ph[4].active { wf_sec_torque_active } else { 0.0 };
         let t168 = y[2] + d.c51;
-        let t169 = (-(t168 * d.wf_k2pec)).exp();
+        let t169 = lanes::exp(-(t168 * d.wf_k2pec));
         let wf_pec_torque = d.wf_k1pec * (-1.0 + t169) - p.wf_pesl_nm_per_rad * t168;
         let wf_torque = wf_sec_torque + wf_pec_torque;
         let we_activation = if ph[5].active {
-            ph[5].base + ph[5].amp * ((ph[5].t0_s + t56) / ph[5].tau_s).exp()
+            ph[5].base + ph[5].amp * lanes::exp((ph[5].t0_s + t56) / ph[5].tau_s)
         } else {
             0.0
         };
         let we_sec_stretch = y[2] + y[11];
         let t170 = we_activation * d.we_k1sec;
-        let t171 = (we_sec_stretch * d.we_k2sec).exp();
+        let t171 = lanes::exp(we_sec_stretch * d.we_k2sec);
         let we_sec_torque_active = t170
             * (-1.0 + (if ph[5].active { t171 } else { 1.0 }));
         let t172 = p.wrist_flexion_sign * (d.c51 - y[11]) + d.c59;
         let t173 = t172 / p.we_mxsh_rad;
-        let t174 = (-t173.powi(2)).exp();
+        let t174 = lanes::exp(-lanes::powi(t173, 2));
         let t175 = p.we_mmax_nm
             * (we_activation
                 * ((if ph[5].active { t174 } else { 0.0 }) + p.we_mxsl_per_rad * t172));
@@ -1377,7 +1377,7 @@ impl Arm {
         let t189 = t183 < t186;
         let t190 = we_sec_torque_active < we_isometric_torque;
         let we_sec_torque = if ph[5].active { we_sec_torque_active } else { 0.0 };
-        let t191 = (t168 * d.we_k2pec).exp();
+        let t191 = lanes::exp(t168 * d.we_k2pec);
         let we_pec_torque = d.we_k1pec * (-1.0 + t191) + p.we_pesl_nm_per_rad * t168;
         let we_torque = we_sec_torque + we_pec_torque;
         let shoulder_muscle_torque = se_torque - sf_torque;
@@ -1391,10 +1391,11 @@ impl Arm {
         let t193 = 1.0 / mass_00;
         let t194 = mass_01 * t193;
         let t195 = mass_02 * t193;
-        let t196 = mass_11 - mass_00 * t194.powi(2);
+        let t196 = mass_11 - mass_00 * lanes::powi(t194, 2);
         let t197 = 1.0 / t196;
         let t198 = t197 * (mass_12 - mass_00 * (t194 * t195));
-        let t199 = 1.0 / (d.mass_22 - mass_00 * t195.powi(2) - t196 * t198.powi(2));
+        let t199 = 1.0
+            / (d.mass_22 - mass_00 * lanes::powi(t195, 2) - t196 * lanes::powi(t198, 2));
         let t200 = elbow_muscle_torque - p.elbow_viscosity_nm_s_per_rad * y[4]
             - (t23 * t43
                 + (t44 + (t19 * t40 + (t5 * s4 + (t6 * s4 + (-2.0 * t30 - t20 * t26))))))
@@ -1847,8 +1848,8 @@ impl Arm {
     ) {
         let (p, d) = (&self.p, &self.d);
         *dfdt = [0.0; DIM];
-        let (s1, c1) = y[1].sin_cos();
-        let (s2, c2) = y[2].sin_cos();
+        let (s1, c1) = lanes::sin_cos(y[1]);
+        let (s2, c2) = lanes::sin_cos(y[2]);
         let t3 = d.c8 * c2;
         let t4 = 2.0 * t3;
         let t5 = c1 * d.c5;
@@ -1860,15 +1861,15 @@ impl Arm {
         let mass_01 = t7 + (t6 + (t5 + mass_11));
         let mass_02 = mass_12 + t7;
         let t8 = -t;
-        let t9 = ((ph[0].t0_s + t8) / ph[0].tau_s).exp();
+        let t9 = lanes::exp((ph[0].t0_s + t8) / ph[0].tau_s);
         let se_activation = if ph[0].active { ph[0].base + ph[0].amp * t9 } else { 0.0 };
         let se_sec_stretch = y[6] - y[0];
         let t10 = -1.0
-            + (if ph[0].active { (se_sec_stretch * d.se_k2sec).exp() } else { 1.0 });
+            + (if ph[0].active { lanes::exp(se_sec_stretch * d.se_k2sec) } else { 1.0 });
         let se_sec_torque_active = se_activation * d.se_k1sec * t10;
         let t11 = p.shoulder_flexion_sign * (y[6] + d.c18) + d.c19;
         let t12 = (if ph[0].active {
-            (-(t11 / p.se_mxsh_rad).powi(2)).exp()
+            lanes::exp(-lanes::powi(t11 / p.se_mxsh_rad, 2))
         } else {
             0.0
         }) + p.se_mxsl_per_rad * t11;
@@ -1890,7 +1891,7 @@ impl Arm {
         let t23 = p.lengthening_pole_fraction * se_lengthening_pole;
         let t24 = se_lengthening_pole * d.c24;
         let t25 = (t20 - t23) / t24;
-        let t26 = ((ph[1].t0_s + t8) / ph[1].tau_s).exp();
+        let t26 = lanes::exp((ph[1].t0_s + t8) / ph[1].tau_s);
         let sf_activation = if ph[1].active {
             ph[1].base + ph[1].amp * t26
         } else {
@@ -1898,11 +1899,11 @@ impl Arm {
         };
         let sf_sec_stretch = y[0] + y[7];
         let t27 = -1.0
-            + (if ph[1].active { (sf_sec_stretch * d.sf_k2sec).exp() } else { 1.0 });
+            + (if ph[1].active { lanes::exp(sf_sec_stretch * d.sf_k2sec) } else { 1.0 });
         let sf_sec_torque_active = sf_activation * d.sf_k1sec * t27;
         let t28 = p.shoulder_flexion_sign * (d.c18 - y[7]) + d.c29;
         let t29 = (if ph[1].active {
-            (-(t28 / p.sf_mxsh_rad).powi(2)).exp()
+            lanes::exp(-lanes::powi(t28 / p.sf_mxsh_rad, 2))
         } else {
             0.0
         }) + p.sf_mxsl_per_rad * t28;
@@ -1924,7 +1925,7 @@ impl Arm {
         let t40 = p.lengthening_pole_fraction * sf_lengthening_pole;
         let t41 = d.c24 * sf_lengthening_pole;
         let t42 = (t37 - t40) / t41;
-        let t43 = ((ph[2].t0_s + t8) / ph[2].tau_s).exp();
+        let t43 = lanes::exp((ph[2].t0_s + t8) / ph[2].tau_s);
         let ee_activation = if ph[2].active {
             ph[2].base + ph[2].amp * t43
         } else {
@@ -1932,11 +1933,11 @@ impl Arm {
         };
         let ee_sec_stretch = y[8] - y[1];
         let t44 = -1.0
-            + (if ph[2].active { (ee_sec_stretch * d.ee_k2sec).exp() } else { 1.0 });
+            + (if ph[2].active { lanes::exp(ee_sec_stretch * d.ee_k2sec) } else { 1.0 });
         let ee_sec_torque_active = ee_activation * d.ee_k1sec * t44;
         let t45 = p.elbow_flexion_sign * (y[8] + d.c36) + d.c37;
         let t46 = (if ph[2].active {
-            (-(t45 / p.ee_mxsh_rad).powi(2)).exp()
+            lanes::exp(-lanes::powi(t45 / p.ee_mxsh_rad, 2))
         } else {
             0.0
         }) + p.ee_mxsl_per_rad * t45;
@@ -1958,7 +1959,7 @@ impl Arm {
         let t57 = p.lengthening_pole_fraction * ee_lengthening_pole;
         let t58 = d.c24 * ee_lengthening_pole;
         let t59 = (t54 - t57) / t58;
-        let t60 = ((ph[3].t0_s + t8) / ph[3].tau_s).exp();
+        let t60 = lanes::exp((ph[3].t0_s + t8) / ph[3].tau_s);
         let ef_activation = if ph[3].active {
             ph[3].base + ph[3].amp * t60
         } else {
@@ -1966,11 +1967,11 @@ impl Arm {
         };
         let ef_sec_stretch = y[1] + y[9];
         let t61 = -1.0
-            + (if ph[3].active { (ef_sec_stretch * d.ef_k2sec).exp() } else { 1.0 });
+            + (if ph[3].active { lanes::exp(ef_sec_stretch * d.ef_k2sec) } else { 1.0 });
         let ef_sec_torque_active = ef_activation * d.ef_k1sec * t61;
         let t62 = p.elbow_flexion_sign * (d.c36 - y[9]) + d.c44;
         let t63 = (if ph[3].active {
-            (-(t62 / p.ef_mxsh_rad).powi(2)).exp()
+            lanes::exp(-lanes::powi(t62 / p.ef_mxsh_rad, 2))
         } else {
             0.0
         }) + p.ef_mxsl_per_rad * t62;
@@ -1992,7 +1993,7 @@ impl Arm {
         let t74 = p.lengthening_pole_fraction * ef_lengthening_pole;
         let t75 = d.c24 * ef_lengthening_pole;
         let t76 = (t71 - t74) / t75;
-        let t77 = ((ph[4].t0_s + t8) / ph[4].tau_s).exp();
+        let t77 = lanes::exp((ph[4].t0_s + t8) / ph[4].tau_s);
         let wf_activation = if ph[4].active {
             ph[4].base + ph[4].amp * t77
         } else {
@@ -2000,11 +2001,11 @@ impl Arm {
         };
         let wf_sec_stretch = y[10] - y[2];
         let t78 = -1.0
-            + (if ph[4].active { (wf_sec_stretch * d.wf_k2sec).exp() } else { 1.0 });
+            + (if ph[4].active { lanes::exp(wf_sec_stretch * d.wf_k2sec) } else { 1.0 });
         let wf_sec_torque_active = wf_activation * d.wf_k1sec * t78;
         let t79 = p.wrist_flexion_sign * (y[10] + d.c51) + d.c52;
         let t80 = (if ph[4].active {
-            (-(t79 / p.wf_mxsh_rad).powi(2)).exp()
+            lanes::exp(-lanes::powi(t79 / p.wf_mxsh_rad, 2))
         } else {
             0.0
         }) + p.wf_mxsl_per_rad * t79;
@@ -2026,7 +2027,7 @@ impl Arm {
         let t91 = p.lengthening_pole_fraction * wf_lengthening_pole;
         let t92 = d.c24 * wf_lengthening_pole;
         let t93 = (t88 - t91) / t92;
-        let t94 = ((ph[5].t0_s + t8) / ph[5].tau_s).exp();
+        let t94 = lanes::exp((ph[5].t0_s + t8) / ph[5].tau_s);
         let we_activation = if ph[5].active {
             ph[5].base + ph[5].amp * t94
         } else {
@@ -2034,11 +2035,11 @@ impl Arm {
         };
         let we_sec_stretch = y[2] + y[11];
         let t95 = -1.0
-            + (if ph[5].active { (we_sec_stretch * d.we_k2sec).exp() } else { 1.0 });
+            + (if ph[5].active { lanes::exp(we_sec_stretch * d.we_k2sec) } else { 1.0 });
         let we_sec_torque_active = we_activation * d.we_k1sec * t95;
         let t96 = p.wrist_flexion_sign * (d.c51 - y[11]) + d.c59;
         let t97 = (if ph[5].active {
-            (-(t96 / p.we_mxsh_rad).powi(2)).exp()
+            lanes::exp(-lanes::powi(t96 / p.we_mxsh_rad, 2))
         } else {
             0.0
         }) + p.we_mxsl_per_rad * t96;
@@ -2063,7 +2064,7 @@ impl Arm {
         let t111 = 1.0 / mass_00;
         let t112 = mass_01 * t111;
         let t113 = mass_02 * t111;
-        let t114 = mass_11 - mass_00 * t112.powi(2);
+        let t114 = mass_11 - mass_00 * lanes::powi(t112, 2);
         let t115 = 1.0 / t114;
         let t116 = t115 * (mass_12 - mass_00 * (t112 * t113));
         let t117 = if ph[0].active {
@@ -2106,7 +2107,8 @@ impl Arm {
         let t129 = t95 * (d.we_k1sec * t128);
         let t130 = (if ph[2].active { t123 } else { 0.0 })
             - (if ph[3].active { t125 } else { 0.0 }) - t112 * t121;
-        let t131 = 1.0 / (d.mass_22 - mass_00 * t113.powi(2) - t114 * t116.powi(2))
+        let t131 = 1.0
+            / (d.mass_22 - mass_00 * lanes::powi(t113, 2) - t114 * lanes::powi(t116, 2))
             * ((if ph[4].active { t127 } else { 0.0 })
                 - (if ph[5].active { t129 } else { 0.0 }) - t113 * t121 - t116 * t130);
         let t132 = t115 * t130 - t116 * t131;
@@ -2252,13 +2254,16 @@ impl Arm {
             0.0
         };
     }
-    /// Muscle and joint quantities at (t, y).
-    pub fn outputs(
+    /// [`Arm::rhs`] for `L` throws at once: lane l of every argument is one throw
+    /// (same parameters, its own t, state and phases).
+    #[inline]
+    pub fn rhs_lanes<const L: usize>(
         &self,
-        t: f64,
-        y: &[f64; DIM],
-        ph: &[MusclePhase; N_MUSCLES],
-    ) -> Outputs {
+        t: F64s<L>,
+        y: &[F64s<L>; DIM],
+        ph: &[MusclePhaseLanes<L>; N_MUSCLES],
+        dy: &mut [F64s<L>; DIM],
+    ) {
         let (p, d) = (&self.p, &self.d);
         let t1 = y[3] + y[4];
         let t2 = y[5] + t1;
@@ -2301,294 +2306,366 @@ impl Arm {
         let t33 = -t32;
         let t34 = -(d.c12 * (p.forearm_length_m * t30));
         let t35 = -t;
-        let se_activation = if ph[0].active {
-            ph[0].base + ph[0].amp * ((ph[0].t0_s + t35) / ph[0].tau_s).exp()
-        } else {
-            0.0
-        };
+        let se_activation = Mask::select(
+            ph[0].active,
+            ph[0].base + ph[0].amp * ((ph[0].t0_s + t35) / ph[0].tau_s).exp(),
+            F64s::<L>::splat(0.0),
+        );
         let se_sec_stretch = y[6] - y[0];
         let se_sec_torque_active = se_activation * d.se_k1sec
             * (-1.0
-                + (if ph[0].active {
-                    (se_sec_stretch * d.se_k2sec).exp()
-                } else {
-                    1.0
-                }));
+                + Mask::select(
+                    ph[0].active,
+                    (se_sec_stretch * d.se_k2sec).exp(),
+                    F64s::<L>::splat(1.0),
+                ));
         let t36 = p.shoulder_flexion_sign * (y[6] + d.c18) + d.c19;
         let t37 = p.se_mmax_nm
             * (se_activation
-                * ((if ph[0].active {
-                    (-(t36 / p.se_mxsh_rad).powi(2)).exp()
-                } else {
-                    0.0
-                }) + p.se_mxsl_per_rad * t36));
-        let se_isometric_torque = if t37 < d.c20 { d.c20 } else { t37 };
+                * (Mask::select(
+                    ph[0].active,
+                    (-(t36 / p.se_mxsh_rad).powi(2)).exp(),
+                    F64s::<L>::splat(0.0),
+                ) + p.se_mxsl_per_rad * t36));
+        let se_isometric_torque = Mask::select(
+            F64s::lt(t37, F64s::<L>::splat(d.c20)),
+            F64s::<L>::splat(d.c20),
+            t37,
+        );
         let se_bh = p.se_mvsh
             * (p.se_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
-        let t38 = if se_sec_torque_active < 0.0 { 0.0 } else { se_sec_torque_active };
+        let t38 = Mask::select(
+            F64s::lt(se_sec_torque_active, F64s::<L>::splat(0.0)),
+            F64s::<L>::splat(0.0),
+            se_sec_torque_active,
+        );
         let t39 = p.mvshl * se_bh;
         let t40 = se_sec_torque_active - se_isometric_torque;
         let se_lengthening_pole = d.c22 * (se_isometric_torque * d.c21);
         let t41 = p.lengthening_pole_fraction * se_lengthening_pole;
-        let se_cc_velocity = if ph[0].active {
-            if se_sec_torque_active < se_isometric_torque {
+        let se_cc_velocity = Mask::select(
+            ph[0].active,
+            Mask::select(
+                F64s::lt(se_sec_torque_active, se_isometric_torque),
                 se_bh * (se_isometric_torque - t38)
-                    / (t38 + p.se_mvsh * se_isometric_torque)
-            } else {
-                if t40 < t41 {
-                    -(t39 * (t40 / (se_lengthening_pole - t40)))
-                } else {
-                    -(t39 * (d.c23 + (t40 - t41) / (se_lengthening_pole * d.c24)))
-                }
-            }
-        } else {
-            y[3]
-        };
-        let se_sec_torque = if ph[0].active { se_sec_torque_active } else { 0.0 };
+                    / (t38 + p.se_mvsh * se_isometric_torque),
+                Mask::select(
+                    F64s::lt(t40, t41),
+                    -(t39 * (t40 / (se_lengthening_pole - t40))),
+                    -(t39 * (d.c23 + (t40 - t41) / (se_lengthening_pole * d.c24))),
+                ),
+            ),
+            y[3],
+        );
+        let se_sec_torque = Mask::select(
+            ph[0].active,
+            se_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
         let t42 = y[0] + d.c18;
         let se_pec_torque = d.se_k1pec * (-1.0 + (-(t42 * d.se_k2pec)).exp())
             - p.se_pesl_nm_per_rad * t42;
         let se_torque = se_sec_torque + se_pec_torque;
-        let sf_activation = if ph[1].active {
-            ph[1].base + ph[1].amp * ((ph[1].t0_s + t35) / ph[1].tau_s).exp()
-        } else {
-            0.0
-        };
+        let sf_activation = Mask::select(
+            ph[1].active,
+            ph[1].base + ph[1].amp * ((ph[1].t0_s + t35) / ph[1].tau_s).exp(),
+            F64s::<L>::splat(0.0),
+        );
         let sf_sec_stretch = y[0] + y[7];
         let sf_sec_torque_active = sf_activation * d.sf_k1sec
             * (-1.0
-                + (if ph[1].active {
-                    (sf_sec_stretch * d.sf_k2sec).exp()
-                } else {
-                    1.0
-                }));
+                + Mask::select(
+                    ph[1].active,
+                    (sf_sec_stretch * d.sf_k2sec).exp(),
+                    F64s::<L>::splat(1.0),
+                ));
         let t43 = p.shoulder_flexion_sign * (d.c18 - y[7]) + d.c29;
         let t44 = p.sf_mmax_nm
             * (sf_activation
-                * ((if ph[1].active {
-                    (-(t43 / p.sf_mxsh_rad).powi(2)).exp()
-                } else {
-                    0.0
-                }) + p.sf_mxsl_per_rad * t43));
-        let sf_isometric_torque = if t44 < d.c30 { d.c30 } else { t44 };
+                * (Mask::select(
+                    ph[1].active,
+                    (-(t43 / p.sf_mxsh_rad).powi(2)).exp(),
+                    F64s::<L>::splat(0.0),
+                ) + p.sf_mxsl_per_rad * t43));
+        let sf_isometric_torque = Mask::select(
+            F64s::lt(t44, F64s::<L>::splat(d.c30)),
+            F64s::<L>::splat(d.c30),
+            t44,
+        );
         let sf_bh = p.sf_mvsh
             * (p.sf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
-        let t45 = if sf_sec_torque_active < 0.0 { 0.0 } else { sf_sec_torque_active };
+        let t45 = Mask::select(
+            F64s::lt(sf_sec_torque_active, F64s::<L>::splat(0.0)),
+            F64s::<L>::splat(0.0),
+            sf_sec_torque_active,
+        );
         let t46 = p.mvshl * sf_bh;
         let t47 = sf_sec_torque_active - sf_isometric_torque;
         let sf_lengthening_pole = d.c22 * (sf_isometric_torque * d.c31);
         let t48 = p.lengthening_pole_fraction * sf_lengthening_pole;
-        let sf_cc_velocity = if ph[1].active {
-            if sf_sec_torque_active < sf_isometric_torque {
+        let sf_cc_velocity = Mask::select(
+            ph[1].active,
+            Mask::select(
+                F64s::lt(sf_sec_torque_active, sf_isometric_torque),
                 sf_bh * (sf_isometric_torque - t45)
-                    / (t45 + p.sf_mvsh * sf_isometric_torque)
-            } else {
-                if t47 < t48 {
-                    -(t46 * (t47 / (sf_lengthening_pole - t47)))
-                } else {
-                    -(t46 * (d.c23 + (t47 - t48) / (d.c24 * sf_lengthening_pole)))
-                }
-            }
-        } else {
-            -y[3]
-        };
-        let sf_sec_torque = if ph[1].active { sf_sec_torque_active } else { 0.0 };
+                    / (t45 + p.sf_mvsh * sf_isometric_torque),
+                Mask::select(
+                    F64s::lt(t47, t48),
+                    -(t46 * (t47 / (sf_lengthening_pole - t47))),
+                    -(t46 * (d.c23 + (t47 - t48) / (d.c24 * sf_lengthening_pole))),
+                ),
+            ),
+            -y[3],
+        );
+        let sf_sec_torque = Mask::select(
+            ph[1].active,
+            sf_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
         let sf_pec_torque = d.sf_k1pec * (-1.0 + (t42 * d.sf_k2pec).exp())
             + p.sf_pesl_nm_per_rad * t42;
         let sf_torque = sf_sec_torque + sf_pec_torque;
-        let ee_activation = if ph[2].active {
-            ph[2].base + ph[2].amp * ((ph[2].t0_s + t35) / ph[2].tau_s).exp()
-        } else {
-            0.0
-        };
+        let ee_activation = Mask::select(
+            ph[2].active,
+            ph[2].base + ph[2].amp * ((ph[2].t0_s + t35) / ph[2].tau_s).exp(),
+            F64s::<L>::splat(0.0),
+        );
         let ee_sec_stretch = y[8] - y[1];
         let ee_sec_torque_active = ee_activation * d.ee_k1sec
             * (-1.0
-                + (if ph[2].active {
-                    (ee_sec_stretch * d.ee_k2sec).exp()
-                } else {
-                    1.0
-                }));
+                + Mask::select(
+                    ph[2].active,
+                    (ee_sec_stretch * d.ee_k2sec).exp(),
+                    F64s::<L>::splat(1.0),
+                ));
         let t49 = p.elbow_flexion_sign * (y[8] + d.c36) + d.c37;
         let t50 = p.ee_mmax_nm
             * (ee_activation
-                * ((if ph[2].active {
-                    (-(t49 / p.ee_mxsh_rad).powi(2)).exp()
-                } else {
-                    0.0
-                }) + p.ee_mxsl_per_rad * t49));
-        let ee_isometric_torque = if t50 < d.c38 { d.c38 } else { t50 };
+                * (Mask::select(
+                    ph[2].active,
+                    (-(t49 / p.ee_mxsh_rad).powi(2)).exp(),
+                    F64s::<L>::splat(0.0),
+                ) + p.ee_mxsl_per_rad * t49));
+        let ee_isometric_torque = Mask::select(
+            F64s::lt(t50, F64s::<L>::splat(d.c38)),
+            F64s::<L>::splat(d.c38),
+            t50,
+        );
         let ee_bh = p.ee_mvsh
             * (p.ee_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
-        let t51 = if ee_sec_torque_active < 0.0 { 0.0 } else { ee_sec_torque_active };
+        let t51 = Mask::select(
+            F64s::lt(ee_sec_torque_active, F64s::<L>::splat(0.0)),
+            F64s::<L>::splat(0.0),
+            ee_sec_torque_active,
+        );
         let t52 = p.mvshl * ee_bh;
         let t53 = ee_sec_torque_active - ee_isometric_torque;
         let ee_lengthening_pole = d.c22 * (ee_isometric_torque * d.c39);
         let t54 = p.lengthening_pole_fraction * ee_lengthening_pole;
-        let ee_cc_velocity = if ph[2].active {
-            if ee_sec_torque_active < ee_isometric_torque {
+        let ee_cc_velocity = Mask::select(
+            ph[2].active,
+            Mask::select(
+                F64s::lt(ee_sec_torque_active, ee_isometric_torque),
                 ee_bh * (ee_isometric_torque - t51)
-                    / (t51 + p.ee_mvsh * ee_isometric_torque)
-            } else {
-                if t53 < t54 {
-                    -(t52 * (t53 / (ee_lengthening_pole - t53)))
-                } else {
-                    -(t52 * (d.c23 + (t53 - t54) / (d.c24 * ee_lengthening_pole)))
-                }
-            }
-        } else {
-            y[4]
-        };
-        let ee_sec_torque = if ph[2].active { ee_sec_torque_active } else { 0.0 };
+                    / (t51 + p.ee_mvsh * ee_isometric_torque),
+                Mask::select(
+                    F64s::lt(t53, t54),
+                    -(t52 * (t53 / (ee_lengthening_pole - t53))),
+                    -(t52 * (d.c23 + (t53 - t54) / (d.c24 * ee_lengthening_pole))),
+                ),
+            ),
+            y[4],
+        );
+        let ee_sec_torque = Mask::select(
+            ph[2].active,
+            ee_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
         let t55 = y[1] + d.c36;
         let ee_pec_torque = d.ee_k1pec * (-1.0 + (-(t55 * d.ee_k2pec)).exp())
             - p.ee_pesl_nm_per_rad * t55;
         let ee_torque = ee_sec_torque + ee_pec_torque;
-        let ef_activation = if ph[3].active {
-            ph[3].base + ph[3].amp * ((ph[3].t0_s + t35) / ph[3].tau_s).exp()
-        } else {
-            0.0
-        };
+        let ef_activation = Mask::select(
+            ph[3].active,
+            ph[3].base + ph[3].amp * ((ph[3].t0_s + t35) / ph[3].tau_s).exp(),
+            F64s::<L>::splat(0.0),
+        );
         let ef_sec_stretch = y[1] + y[9];
         let ef_sec_torque_active = ef_activation * d.ef_k1sec
             * (-1.0
-                + (if ph[3].active {
-                    (ef_sec_stretch * d.ef_k2sec).exp()
-                } else {
-                    1.0
-                }));
+                + Mask::select(
+                    ph[3].active,
+                    (ef_sec_stretch * d.ef_k2sec).exp(),
+                    F64s::<L>::splat(1.0),
+                ));
         let t56 = p.elbow_flexion_sign * (d.c36 - y[9]) + d.c44;
         let t57 = p.ef_mmax_nm
             * (ef_activation
-                * ((if ph[3].active {
-                    (-(t56 / p.ef_mxsh_rad).powi(2)).exp()
-                } else {
-                    0.0
-                }) + p.ef_mxsl_per_rad * t56));
-        let ef_isometric_torque = if t57 < d.c45 { d.c45 } else { t57 };
+                * (Mask::select(
+                    ph[3].active,
+                    (-(t56 / p.ef_mxsh_rad).powi(2)).exp(),
+                    F64s::<L>::splat(0.0),
+                ) + p.ef_mxsl_per_rad * t56));
+        let ef_isometric_torque = Mask::select(
+            F64s::lt(t57, F64s::<L>::splat(d.c45)),
+            F64s::<L>::splat(d.c45),
+            t57,
+        );
         let ef_bh = p.ef_mvsh
             * (p.ef_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
-        let t58 = if ef_sec_torque_active < 0.0 { 0.0 } else { ef_sec_torque_active };
+        let t58 = Mask::select(
+            F64s::lt(ef_sec_torque_active, F64s::<L>::splat(0.0)),
+            F64s::<L>::splat(0.0),
+            ef_sec_torque_active,
+        );
         let t59 = p.mvshl * ef_bh;
         let t60 = ef_sec_torque_active - ef_isometric_torque;
         let ef_lengthening_pole = d.c22 * (ef_isometric_torque * d.c46);
         let t61 = p.lengthening_pole_fraction * ef_lengthening_pole;
-        let ef_cc_velocity = if ph[3].active {
-            if ef_sec_torque_active < ef_isometric_torque {
+        let ef_cc_velocity = Mask::select(
+            ph[3].active,
+            Mask::select(
+                F64s::lt(ef_sec_torque_active, ef_isometric_torque),
                 ef_bh * (ef_isometric_torque - t58)
-                    / (t58 + p.ef_mvsh * ef_isometric_torque)
-            } else {
-                if t60 < t61 {
-                    -(t59 * (t60 / (ef_lengthening_pole - t60)))
-                } else {
-                    -(t59 * (d.c23 + (t60 - t61) / (d.c24 * ef_lengthening_pole)))
-                }
-            }
-        } else {
-            -y[4]
-        };
-        let ef_sec_torque = if ph[3].active { ef_sec_torque_active } else { 0.0 };
+                    / (t58 + p.ef_mvsh * ef_isometric_torque),
+                Mask::select(
+                    F64s::lt(t60, t61),
+                    -(t59 * (t60 / (ef_lengthening_pole - t60))),
+                    -(t59 * (d.c23 + (t60 - t61) / (d.c24 * ef_lengthening_pole))),
+                ),
+            ),
+            -y[4],
+        );
+        let ef_sec_torque = Mask::select(
+            ph[3].active,
+            ef_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
         let ef_pec_torque = d.ef_k1pec * (-1.0 + (t55 * d.ef_k2pec).exp())
             + p.ef_pesl_nm_per_rad * t55;
         let ef_torque = ef_sec_torque + ef_pec_torque;
-        let wf_activation = if ph[4].active {
-            ph[4].base + ph[4].amp * ((ph[4].t0_s + t35) / ph[4].tau_s).exp()
-        } else {
-            0.0
-        };
+        let wf_activation = Mask::select(
+            ph[4].active,
+            ph[4].base + ph[4].amp * ((ph[4].t0_s + t35) / ph[4].tau_s).exp(),
+            F64s::<L>::splat(0.0),
+        );
         let wf_sec_stretch = y[10] - y[2];
         let wf_sec_torque_active = wf_activation * d.wf_k1sec
             * (-1.0
-                + (if ph[4].active {
-                    (wf_sec_stretch * d.wf_k2sec).exp()
-                } else {
-                    1.0
-                }));
+                + Mask::select(
+                    ph[4].active,
+                    (wf_sec_stretch * d.wf_k2sec).exp(),
+                    F64s::<L>::splat(1.0),
+                ));
         let t62 = p.wrist_flexion_sign * (y[10] + d.c51) + d.c52;
         let t63 = p.wf_mmax_nm
             * (wf_activation
-                * ((if ph[4].active {
-                    (-(t62 / p.wf_mxsh_rad).powi(2)).exp()
-                } else {
-                    0.0
-                }) + p.wf_mxsl_per_rad * t62));
-        let wf_isometric_torque = if t63 < d.c53 { d.c53 } else { t63 };
+                * (Mask::select(
+                    ph[4].active,
+                    (-(t62 / p.wf_mxsh_rad).powi(2)).exp(),
+                    F64s::<L>::splat(0.0),
+                ) + p.wf_mxsl_per_rad * t62));
+        let wf_isometric_torque = Mask::select(
+            F64s::lt(t63, F64s::<L>::splat(d.c53)),
+            F64s::<L>::splat(d.c53),
+            t63,
+        );
         let wf_bh = p.wf_mvsh
             * (p.wf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
-        let t64 = if wf_sec_torque_active < 0.0 { 0.0 } else { wf_sec_torque_active };
+        let t64 = Mask::select(
+            F64s::lt(wf_sec_torque_active, F64s::<L>::splat(0.0)),
+            F64s::<L>::splat(0.0),
+            wf_sec_torque_active,
+        );
         let t65 = p.mvshl * wf_bh;
         let t66 = wf_sec_torque_active - wf_isometric_torque;
         let wf_lengthening_pole = d.c22 * (wf_isometric_torque * d.c54);
         let t67 = p.lengthening_pole_fraction * wf_lengthening_pole;
-        let wf_cc_velocity = if ph[4].active {
-            if wf_sec_torque_active < wf_isometric_torque {
+        let wf_cc_velocity = Mask::select(
+            ph[4].active,
+            Mask::select(
+                F64s::lt(wf_sec_torque_active, wf_isometric_torque),
                 wf_bh * (wf_isometric_torque - t64)
-                    / (t64 + p.wf_mvsh * wf_isometric_torque)
-            } else {
-                if t66 < t67 {
-                    -(t65 * (t66 / (wf_lengthening_pole - t66)))
-                } else {
-                    -(t65 * (d.c23 + (t66 - t67) / (d.c24 * wf_lengthening_pole)))
-                }
-            }
-        } else {
-            y[5]
-        };
-        let wf_sec_torque = if ph[4].active { wf_sec_torque_active } else { 0.0 };
+                    / (t64 + p.wf_mvsh * wf_isometric_torque),
+                Mask::select(
+                    F64s::lt(t66, t67),
+                    -(t65 * (t66 / (wf_lengthening_pole - t66))),
+                    -(t65 * (d.c23 + (t66 - t67) / (d.c24 * wf_lengthening_pole))),
+                ),
+            ),
+            y[5],
+        );
+        let wf_sec_torque = Mask::select(
+            ph[4].active,
+            wf_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
         let t68 = y[2] + d.c51;
         let wf_pec_torque = d.wf_k1pec * (-1.0 + (-(t68 * d.wf_k2pec)).exp())
             - p.wf_pesl_nm_per_rad * t68;
         let wf_torque = wf_sec_torque + wf_pec_torque;
-        let we_activation = if ph[5].active {
-            ph[5].base + ph[5].amp * ((ph[5].t0_s + t35) / ph[5].tau_s).exp()
-        } else {
-            0.0
-        };
+        let we_activation = Mask::select(
+            ph[5].active,
+            ph[5].base + ph[5].amp * ((ph[5].t0_s + t35) / ph[5].tau_s).exp(),
+            F64s::<L>::splat(0.0),
+        );
         let we_sec_stretch = y[2] + y[11];
         let we_sec_torque_active = we_activation * d.we_k1sec
             * (-1.0
-                + (if ph[5].active {
-                    (we_sec_stretch * d.we_k2sec).exp()
-                } else {
-                    1.0
-                }));
+                + Mask::select(
+                    ph[5].active,
+                    (we_sec_stretch * d.we_k2sec).exp(),
+                    F64s::<L>::splat(1.0),
+                ));
         let t69 = p.wrist_flexion_sign * (d.c51 - y[11]) + d.c59;
         let t70 = p.we_mmax_nm
             * (we_activation
-                * ((if ph[5].active {
-                    (-(t69 / p.we_mxsh_rad).powi(2)).exp()
-                } else {
-                    0.0
-                }) + p.we_mxsl_per_rad * t69));
-        let we_isometric_torque = if t70 < d.c60 { d.c60 } else { t70 };
+                * (Mask::select(
+                    ph[5].active,
+                    (-(t69 / p.we_mxsh_rad).powi(2)).exp(),
+                    F64s::<L>::splat(0.0),
+                ) + p.we_mxsl_per_rad * t69));
+        let we_isometric_torque = Mask::select(
+            F64s::lt(t70, F64s::<L>::splat(d.c60)),
+            F64s::<L>::splat(d.c60),
+            t70,
+        );
         let we_bh = p.we_mvsh
             * (p.we_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
-        let t71 = if we_sec_torque_active < 0.0 { 0.0 } else { we_sec_torque_active };
+        let t71 = Mask::select(
+            F64s::lt(we_sec_torque_active, F64s::<L>::splat(0.0)),
+            F64s::<L>::splat(0.0),
+            we_sec_torque_active,
+        );
         let t72 = p.mvshl * we_bh;
         let t73 = we_sec_torque_active - we_isometric_torque;
         let we_lengthening_pole = d.c22 * (we_isometric_torque * d.c61);
         let t74 = p.lengthening_pole_fraction * we_lengthening_pole;
-        let we_cc_velocity = if ph[5].active {
-            if we_sec_torque_active < we_isometric_torque {
+        let we_cc_velocity = Mask::select(
+            ph[5].active,
+            Mask::select(
+                F64s::lt(we_sec_torque_active, we_isometric_torque),
                 we_bh * (we_isometric_torque - t71)
-                    / (t71 + p.we_mvsh * we_isometric_torque)
-            } else {
-                if t73 < t74 {
-                    -(t72 * (t73 / (we_lengthening_pole - t73)))
-                } else {
-                    -(t72 * (d.c23 + (t73 - t74) / (d.c24 * we_lengthening_pole)))
-                }
-            }
-        } else {
-            -y[5]
-        };
-        let we_sec_torque = if ph[5].active { we_sec_torque_active } else { 0.0 };
+                    / (t71 + p.we_mvsh * we_isometric_torque),
+                Mask::select(
+                    F64s::lt(t73, t74),
+                    -(t72 * (t73 / (we_lengthening_pole - t73))),
+                    -(t72 * (d.c23 + (t73 - t74) / (d.c24 * we_lengthening_pole))),
+                ),
+            ),
+            -y[5],
+        );
+        let we_sec_torque = Mask::select(
+            ph[5].active,
+            we_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
         let we_pec_torque = d.we_k1pec * (-1.0 + (t68 * d.we_k2pec).exp())
             + p.we_pesl_nm_per_rad * t68;
         let we_torque = we_sec_torque + we_pec_torque;
@@ -2618,6 +2695,2796 @@ impl Arm {
             - (t31 + t33 + t34) - t75 * t77;
         let wrist_acceleration = 1.0
             / (d.mass_22 - mass_00 * t78.powi(2) - t79 * t81.powi(2))
+            * (t32
+                + (wrist_muscle_torque - p.wrist_viscosity_nm_s_per_rad * y[5]
+                    - (t16 * t27 + (t29 + (d.c8 * (t1 * t2) * s5 - t20)) - t13 * t23))
+                - t75 * t78 - t81 * t82);
+        let elbow_acceleration = t80 * t82 - t81 * wrist_acceleration;
+        let shoulder_acceleration = t75 * t76 - t77 * elbow_acceleration
+            - t78 * wrist_acceleration;
+        dy[0] = y[3];
+        dy[1] = y[4];
+        dy[2] = y[5];
+        dy[3] = shoulder_acceleration;
+        dy[4] = elbow_acceleration;
+        dy[5] = wrist_acceleration;
+        dy[6] = se_cc_velocity;
+        dy[7] = sf_cc_velocity;
+        dy[8] = ee_cc_velocity;
+        dy[9] = ef_cc_velocity;
+        dy[10] = wf_cc_velocity;
+        dy[11] = we_cc_velocity;
+    }
+    /// [`Arm::jacobian`] for `L` throws at once.
+    #[inline]
+    pub fn jacobian_lanes<const L: usize>(
+        &self,
+        t: F64s<L>,
+        y: &[F64s<L>; DIM],
+        ph: &[MusclePhaseLanes<L>; N_MUSCLES],
+        jac: &mut [F64s<L>; DIM * DIM],
+    ) {
+        let (p, d) = (&self.p, &self.d);
+        *jac = [F64s::<L>::splat(0.0); DIM * DIM];
+        let t1 = y[3] + y[4];
+        let t2 = y[5] + t1;
+        let t3 = y[3] * t1;
+        let (s4, c4) = y[1].sin_cos();
+        let t5 = d.c2 * t3;
+        let t6 = t3 * d.c5;
+        let t7 = d.c6 * (y[3] * t2);
+        let (s8, c8) = y[2].sin_cos();
+        let t9 = d.c8 * (t1 * t2);
+        let (s10, c10) = y[0].sin_cos();
+        let t11 = p.upper_arm_length_m * c10;
+        let t12 = y[3] + t1;
+        let t13 = d.c8 * c8;
+        let t14 = 2.0 * t13;
+        let t15 = c4 * d.c5;
+        let t16 = d.c2 * c4;
+        let mass_11 = t14 + d.c14;
+        let mass_12 = t13 + d.mass_22;
+        let t17 = d.c2 * s4;
+        let t18 = d.c5 * s4;
+        let t19 = y[3] * y[4];
+        let t20 = d.c8 * s8;
+        let t21 = -t20;
+        let t22 = -2.0 * t20;
+        let t23 = y[3] * y[5];
+        let t24 = y[4] * y[4];
+        let t25 = y[4] * y[5];
+        let t26 = y[5] * y[5];
+        let t27 = -t17 - t18;
+        let t28 = -2.0 * t17 + -2.0 * t18;
+        let t29 = p.upper_arm_length_m * s10;
+        let t30 = t20 * t25;
+        let t31 = c8 * s4;
+        let t32 = c4 * s8;
+        let t33 = t31 + t32;
+        let t34 = c4 * c8 - s8 * s4;
+        let t35 = d.c6 * t34;
+        let mass_00 = 2.0 * t35 + (2.0 * t16 + (2.0 * t15 + (t14 + d.c13)));
+        let mass_01 = t35 + (t16 + (t15 + mass_11));
+        let mass_02 = mass_12 + t35;
+        let t36 = d.c6 * t33;
+        let t37 = -2.0 * t36;
+        let t38 = t28 + t37;
+        let t39 = -t36;
+        let t40 = t27 + t39;
+        let t41 = t21 + t39;
+        let t42 = t22 + t37;
+        let t43 = t22 + t39;
+        let t44 = t7 * t33;
+        let t45 = c4 * s10;
+        let t46 = c10 * s4;
+        let t47 = t45 + t46;
+        let t48 = c4 * c10 - s4 * s10;
+        let t49 = -(d.c11 * (p.forearm_cm_from_proximal_m * t47));
+        let t50 = c8 * t48;
+        let t51 = d.c12 * (p.hand_cm_from_proximal_m * (s8 * t48 + c8 * t47));
+        let t52 = -t51;
+        let t53 = -(d.c12 * (p.forearm_length_m * t47));
+        let t54 = t7 * t34;
+        let t55 = d.c12 * (p.hand_cm_from_proximal_m * (t50 - s8 * t47));
+        let t56 = -t;
+        let se_activation = Mask::select(
+            ph[0].active,
+            ph[0].base + ph[0].amp * ((ph[0].t0_s + t56) / ph[0].tau_s).exp(),
+            F64s::<L>::splat(0.0),
+        );
+        let se_sec_stretch = y[6] - y[0];
+        let t57 = se_activation * d.se_k1sec;
+        let t58 = (se_sec_stretch * d.se_k2sec).exp();
+        let se_sec_torque_active = t57
+            * (-1.0 + Mask::select(ph[0].active, t58, F64s::<L>::splat(1.0)));
+        let t59 = p.shoulder_flexion_sign * (y[6] + d.c18) + d.c19;
+        let t60 = t59 / p.se_mxsh_rad;
+        let t61 = (-t60.powi(2)).exp();
+        let t62 = p.se_mmax_nm
+            * (se_activation
+                * (Mask::select(ph[0].active, t61, F64s::<L>::splat(0.0))
+                    + p.se_mxsl_per_rad * t59));
+        let t63 = F64s::lt(t62, F64s::<L>::splat(d.c20));
+        let se_isometric_torque = Mask::select(t63, F64s::<L>::splat(d.c20), t62);
+        let se_bh = p.se_mvsh
+            * (p.se_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
+        let t64 = F64s::lt(se_sec_torque_active, F64s::<L>::splat(0.0));
+        let t65 = Mask::select(t64, F64s::<L>::splat(0.0), se_sec_torque_active);
+        let t66 = se_isometric_torque - t65;
+        let t67 = t65 + p.se_mvsh * se_isometric_torque;
+        let t68 = se_bh * t66 / t67;
+        let t69 = p.mvshl * se_bh;
+        let t70 = se_sec_torque_active - se_isometric_torque;
+        let se_lengthening_pole = d.c22 * (se_isometric_torque * d.c21);
+        let t71 = se_lengthening_pole - t70;
+        let t72 = t70 / t71;
+        let t73 = p.lengthening_pole_fraction * se_lengthening_pole;
+        let t74 = se_lengthening_pole * d.c24;
+        let t75 = (t70 - t73) / t74;
+        let t76 = F64s::lt(t70, t73);
+        let t77 = F64s::lt(se_sec_torque_active, se_isometric_torque);
+        let se_sec_torque = Mask::select(
+            ph[0].active,
+            se_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
+        let t78 = y[0] + d.c18;
+        let t79 = (-(t78 * d.se_k2pec)).exp();
+        let se_pec_torque = d.se_k1pec * (-1.0 + t79) - p.se_pesl_nm_per_rad * t78;
+        let se_torque = se_sec_torque + se_pec_torque;
+        let sf_activation = Mask::select(
+            ph[1].active,
+            ph[1].base + ph[1].amp * ((ph[1].t0_s + t56) / ph[1].tau_s).exp(),
+            F64s::<L>::splat(0.0),
+        );
+        let sf_sec_stretch = y[0] + y[7];
+        let t80 = sf_activation * d.sf_k1sec;
+        let t81 = (sf_sec_stretch * d.sf_k2sec).exp();
+        let sf_sec_torque_active = t80
+            * (-1.0 + Mask::select(ph[1].active, t81, F64s::<L>::splat(1.0)));
+        let t82 = p.shoulder_flexion_sign * (d.c18 - y[7]) + d.c29;
+        let t83 = t82 / p.sf_mxsh_rad;
+        let t84 = (-t83.powi(2)).exp();
+        let t85 = p.sf_mmax_nm
+            * (sf_activation
+                * (Mask::select(ph[1].active, t84, F64s::<L>::splat(0.0))
+                    + p.sf_mxsl_per_rad * t82));
+        let t86 = F64s::lt(t85, F64s::<L>::splat(d.c30));
+        let sf_isometric_torque = Mask::select(t86, F64s::<L>::splat(d.c30), t85);
+        let sf_bh = p.sf_mvsh
+            * (p.sf_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
+        let t87 = F64s::lt(sf_sec_torque_active, F64s::<L>::splat(0.0));
+        let t88 = Mask::select(t87, F64s::<L>::splat(0.0), sf_sec_torque_active);
+        let t89 = sf_isometric_torque - t88;
+        let t90 = t88 + p.sf_mvsh * sf_isometric_torque;
+        let t91 = sf_bh * t89 / t90;
+        let t92 = p.mvshl * sf_bh;
+        let t93 = sf_sec_torque_active - sf_isometric_torque;
+        let sf_lengthening_pole = d.c22 * (sf_isometric_torque * d.c31);
+        let t94 = sf_lengthening_pole - t93;
+        let t95 = t93 / t94;
+        let t96 = p.lengthening_pole_fraction * sf_lengthening_pole;
+        let t97 = d.c24 * sf_lengthening_pole;
+        let t98 = (t93 - t96) / t97;
+        let t99 = F64s::lt(t93, t96);
+        let t100 = F64s::lt(sf_sec_torque_active, sf_isometric_torque);
+        let sf_sec_torque = Mask::select(
+            ph[1].active,
+            sf_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
+        let t101 = (t78 * d.sf_k2pec).exp();
+        let sf_pec_torque = d.sf_k1pec * (-1.0 + t101) + p.sf_pesl_nm_per_rad * t78;
+        let sf_torque = sf_sec_torque + sf_pec_torque;
+        let ee_activation = Mask::select(
+            ph[2].active,
+            ph[2].base + ph[2].amp * ((ph[2].t0_s + t56) / ph[2].tau_s).exp(),
+            F64s::<L>::splat(0.0),
+        );
+        let ee_sec_stretch = y[8] - y[1];
+        let t102 = ee_activation * d.ee_k1sec;
+        let t103 = (ee_sec_stretch * d.ee_k2sec).exp();
+        let ee_sec_torque_active = t102
+            * (-1.0 + Mask::select(ph[2].active, t103, F64s::<L>::splat(1.0)));
+        let t104 = p.elbow_flexion_sign * (y[8] + d.c36) + d.c37;
+        let t105 = t104 / p.ee_mxsh_rad;
+        let t106 = (-t105.powi(2)).exp();
+        let t107 = p.ee_mmax_nm
+            * (ee_activation
+                * (Mask::select(ph[2].active, t106, F64s::<L>::splat(0.0))
+                    + p.ee_mxsl_per_rad * t104));
+        let t108 = F64s::lt(t107, F64s::<L>::splat(d.c38));
+        let ee_isometric_torque = Mask::select(t108, F64s::<L>::splat(d.c38), t107);
+        let ee_bh = p.ee_mvsh
+            * (p.ee_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
+        let t109 = F64s::lt(ee_sec_torque_active, F64s::<L>::splat(0.0));
+        let t110 = Mask::select(t109, F64s::<L>::splat(0.0), ee_sec_torque_active);
+        let t111 = ee_isometric_torque - t110;
+        let t112 = t110 + p.ee_mvsh * ee_isometric_torque;
+        let t113 = ee_bh * t111 / t112;
+        let t114 = p.mvshl * ee_bh;
+        let t115 = ee_sec_torque_active - ee_isometric_torque;
+        let ee_lengthening_pole = d.c22 * (ee_isometric_torque * d.c39);
+        let t116 = ee_lengthening_pole - t115;
+        let t117 = t115 / t116;
+        let t118 = p.lengthening_pole_fraction * ee_lengthening_pole;
+        let t119 = d.c24 * ee_lengthening_pole;
+        let t120 = (t115 - t118) / t119;
+        let t121 = F64s::lt(t115, t118);
+        let t122 = F64s::lt(ee_sec_torque_active, ee_isometric_torque);
+        let ee_sec_torque = Mask::select(
+            ph[2].active,
+            ee_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
+        let t123 = y[1] + d.c36;
+        let t124 = (-(t123 * d.ee_k2pec)).exp();
+        let ee_pec_torque = d.ee_k1pec * (-1.0 + t124) - p.ee_pesl_nm_per_rad * t123;
+        let ee_torque = ee_sec_torque + ee_pec_torque;
+        let ef_activation = Mask::select(
+            ph[3].active,
+            ph[3].base + ph[3].amp * ((ph[3].t0_s + t56) / ph[3].tau_s).exp(),
+            F64s::<L>::splat(0.0),
+        );
+        let ef_sec_stretch = y[1] + y[9];
+        let t125 = ef_activation * d.ef_k1sec;
+        let t126 = (ef_sec_stretch * d.ef_k2sec).exp();
+        let ef_sec_torque_active = t125
+            * (-1.0 + Mask::select(ph[3].active, t126, F64s::<L>::splat(1.0)));
+        let t127 = p.elbow_flexion_sign * (d.c36 - y[9]) + d.c44;
+        let t128 = t127 / p.ef_mxsh_rad;
+        let t129 = (-t128.powi(2)).exp();
+        let t130 = p.ef_mmax_nm
+            * (ef_activation
+                * (Mask::select(ph[3].active, t129, F64s::<L>::splat(0.0))
+                    + p.ef_mxsl_per_rad * t127));
+        let t131 = F64s::lt(t130, F64s::<L>::splat(d.c45));
+        let ef_isometric_torque = Mask::select(t131, F64s::<L>::splat(d.c45), t130);
+        let ef_bh = p.ef_mvsh
+            * (p.ef_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
+        let t132 = F64s::lt(ef_sec_torque_active, F64s::<L>::splat(0.0));
+        let t133 = Mask::select(t132, F64s::<L>::splat(0.0), ef_sec_torque_active);
+        let t134 = ef_isometric_torque - t133;
+        let t135 = t133 + p.ef_mvsh * ef_isometric_torque;
+        let t136 = ef_bh * t134 / t135;
+        let t137 = p.mvshl * ef_bh;
+        let t138 = ef_sec_torque_active - ef_isometric_torque;
+        let ef_lengthening_pole = d.c22 * (ef_isometric_torque * d.c46);
+        let t139 = ef_lengthening_pole - t138;
+        let t140 = t138 / t139;
+        let t141 = p.lengthening_pole_fraction * ef_lengthening_pole;
+        let t142 = d.c24 * ef_lengthening_pole;
+        let t143 = (t138 - t141) / t142;
+        let t144 = F64s::lt(t138, t141);
+        let t145 = F64s::lt(ef_sec_torque_active, ef_isometric_torque);
+        let ef_sec_torque = Mask::select(
+            ph[3].active,
+            ef_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
+        let t146 = (t123 * d.ef_k2pec).exp();
+        let ef_pec_torque = d.ef_k1pec * (-1.0 + t146) + p.ef_pesl_nm_per_rad * t123;
+        let ef_torque = ef_sec_torque + ef_pec_torque;
+        let wf_activation = Mask::select(
+            ph[4].active,
+            ph[4].base + ph[4].amp * ((ph[4].t0_s + t56) / ph[4].tau_s).exp(),
+            F64s::<L>::splat(0.0),
+        );
+        let wf_sec_stretch = y[10] - y[2];
+        let t147 = wf_activation * d.wf_k1sec;
+        let t148 = (wf_sec_stretch * d.wf_k2sec).exp();
+        let wf_sec_torque_active = t147
+            * (-1.0 + Mask::select(ph[4].active, t148, F64s::<L>::splat(1.0)));
+        let t149 = p.wrist_flexion_sign * (y[10] + d.c51) + d.c52;
+        let t150 = t149 / p.wf_mxsh_rad;
+        let t151 = (-t150.powi(2)).exp();
+        let t152 = p.wf_mmax_nm
+            * (wf_activation
+                * (Mask::select(ph[4].active, t151, F64s::<L>::splat(0.0))
+                    + p.wf_mxsl_per_rad * t149));
+        let t153 = F64s::lt(t152, F64s::<L>::splat(d.c53));
+        let wf_isometric_torque = Mask::select(t153, F64s::<L>::splat(d.c53), t152);
+        let wf_bh = p.wf_mvsh
+            * (p.wf_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
+        let t154 = F64s::lt(wf_sec_torque_active, F64s::<L>::splat(0.0));
+        let t155 = Mask::select(t154, F64s::<L>::splat(0.0), wf_sec_torque_active);
+        let t156 = wf_isometric_torque - t155;
+        let t157 = t155 + p.wf_mvsh * wf_isometric_torque;
+        let t158 = wf_bh * t156 / t157;
+        let t159 = p.mvshl * wf_bh;
+        let t160 = wf_sec_torque_active - wf_isometric_torque;
+        let wf_lengthening_pole = d.c22 * (wf_isometric_torque * d.c54);
+        let t161 = wf_lengthening_pole - t160;
+        let t162 = t160 / t161;
+        let t163 = p.lengthening_pole_fraction * wf_lengthening_pole;
+        let t164 = d.c24 * wf_lengthening_pole;
+        let t165 = (t160 - t163) / t164;
+        let t166 = F64s::lt(t160, t163);
+        let t167 = F64s::lt(wf_sec_torque_active, wf_isometric_torque);
+        let wf_sec_torque = Mask::select(
+            ph[4].active,
+            wf_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
+        let t168 = y[2] + d.c51;
+        let t169 = (-(t168 * d.wf_k2pec)).exp();
+        let wf_pec_torque = d.wf_k1pec * (-1.0 + t169) - p.wf_pesl_nm_per_rad * t168;
+        let wf_torque = wf_sec_torque + wf_pec_torque;
+        let we_activation = Mask::select(
+            ph[5].active,
+            ph[5].base + ph[5].amp * ((ph[5].t0_s + t56) / ph[5].tau_s).exp(),
+            F64s::<L>::splat(0.0),
+        );
+        let we_sec_stretch = y[2] + y[11];
+        let t170 = we_activation * d.we_k1sec;
+        let t171 = (we_sec_stretch * d.we_k2sec).exp();
+        let we_sec_torque_active = t170
+            * (-1.0 + Mask::select(ph[5].active, t171, F64s::<L>::splat(1.0)));
+        let t172 = p.wrist_flexion_sign * (d.c51 - y[11]) + d.c59;
+        let t173 = t172 / p.we_mxsh_rad;
+        let t174 = (-t173.powi(2)).exp();
+        let t175 = p.we_mmax_nm
+            * (we_activation
+                * (Mask::select(ph[5].active, t174, F64s::<L>::splat(0.0))
+                    + p.we_mxsl_per_rad * t172));
+        let t176 = F64s::lt(t175, F64s::<L>::splat(d.c60));
+        let we_isometric_torque = Mask::select(t176, F64s::<L>::splat(d.c60), t175);
+        let we_bh = p.we_mvsh
+            * (p.we_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
+        let t177 = F64s::lt(we_sec_torque_active, F64s::<L>::splat(0.0));
+        let t178 = Mask::select(t177, F64s::<L>::splat(0.0), we_sec_torque_active);
+        let t179 = we_isometric_torque - t178;
+        let t180 = t178 + p.we_mvsh * we_isometric_torque;
+        let t181 = we_bh * t179 / t180;
+        let t182 = p.mvshl * we_bh;
+        let t183 = we_sec_torque_active - we_isometric_torque;
+        let we_lengthening_pole = d.c22 * (we_isometric_torque * d.c61);
+        let t184 = we_lengthening_pole - t183;
+        let t185 = t183 / t184;
+        let t186 = p.lengthening_pole_fraction * we_lengthening_pole;
+        let t187 = d.c24 * we_lengthening_pole;
+        let t188 = (t183 - t186) / t187;
+        let t189 = F64s::lt(t183, t186);
+        let t190 = F64s::lt(we_sec_torque_active, we_isometric_torque);
+        let we_sec_torque = Mask::select(
+            ph[5].active,
+            we_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
+        let t191 = (t168 * d.we_k2pec).exp();
+        let we_pec_torque = d.we_k1pec * (-1.0 + t191) + p.we_pesl_nm_per_rad * t168;
+        let we_torque = we_sec_torque + we_pec_torque;
+        let shoulder_muscle_torque = se_torque - sf_torque;
+        let elbow_muscle_torque = ee_torque - ef_torque;
+        let wrist_muscle_torque = wf_torque - we_torque;
+        let t192 = shoulder_muscle_torque - p.shoulder_viscosity_nm_s_per_rad * y[3]
+            - (t25 * t43
+                + (t23 * t42 + (t26 * t41 + (t19 * t38 + t24 * t40) - t25 * t36)))
+            - (-(d.c12 * t29) - d.c10 * (p.upper_arm_cm_from_proximal_m * s10)
+                - d.c11 * t29 + t49 + t52 + t53);
+        let t193 = 1.0 / mass_00;
+        let t194 = mass_01 * t193;
+        let t195 = mass_02 * t193;
+        let t196 = mass_11 - mass_00 * t194.powi(2);
+        let t197 = 1.0 / t196;
+        let t198 = t197 * (mass_12 - mass_00 * (t194 * t195));
+        let t199 = 1.0 / (d.mass_22 - mass_00 * t195.powi(2) - t196 * t198.powi(2));
+        let t200 = elbow_muscle_torque - p.elbow_viscosity_nm_s_per_rad * y[4]
+            - (t23 * t43
+                + (t44 + (t19 * t40 + (t5 * s4 + (t6 * s4 + (-2.0 * t30 - t20 * t26))))))
+            - (t49 + t52 + t53) - t192 * t194;
+        let wrist_acceleration = t199
+            * (t51
+                + (wrist_muscle_torque - p.wrist_viscosity_nm_s_per_rad * y[5]
+                    - (t23 * t41 + (t44 + (t9 * s8 - t30)) - t19 * t36)) - t192 * t195
+                - t198 * t200);
+        let elbow_acceleration = t197 * t200 - t198 * wrist_acceleration;
+        let shoulder_acceleration = t192 * t193 - t194 * elbow_acceleration
+            - t195 * wrist_acceleration;
+        let t201 = d.se_k2sec * t58;
+        let t202 = t57 * Mask::select(ph[0].active, -t201, F64s::<L>::splat(0.0));
+        let t203 = t80
+            * Mask::select(ph[1].active, d.sf_k2sec * t81, F64s::<L>::splat(0.0));
+        let t204 = Mask::select(ph[1].active, t203, F64s::<L>::splat(0.0));
+        let t205 = -(d.c12 * (p.forearm_length_m * t48));
+        let t206 = d.c12 * (p.hand_cm_from_proximal_m * (t50 + s8 * (-t45 - t46)));
+        let t207 = -t206;
+        let t208 = -(d.c11 * (p.forearm_cm_from_proximal_m * t48));
+        let t209 = Mask::select(ph[0].active, t202, F64s::<L>::splat(0.0))
+            + (-(d.se_k1pec * (d.se_k2pec * t79)) + d.c64)
+            - (t204 + (p.sf_pesl_nm_per_rad + d.sf_k1pec * (d.sf_k2pec * t101)))
+            - (-(t11 * d.c12) - p.upper_arm_cm_from_proximal_m * c10 * d.c10
+                - t11 * d.c11 + t208 + t207 + t205);
+        let t210 = -(t207 + t208 + t205);
+        let t211 = t210 - t194 * t209;
+        let t212 = t199 * (t206 - t195 * t209 - t198 * t211);
+        let t213 = t197 * t211 - t198 * t212;
+        let t214 = Mask::select(t64, F64s::<L>::splat(0.0), t202);
+        let t215 = Mask::select(t87, F64s::<L>::splat(0.0), t203);
+        let t216 = -t35;
+        let t217 = -(t25 * t35);
+        let t218 = -2.0 * t35;
+        let t219 = t23 * t35;
+        let t220 = -t16 - t15 + t216;
+        let t221 = d.ee_k2sec * t103;
+        let t222 = t102 * Mask::select(ph[2].active, -t221, F64s::<L>::splat(0.0));
+        let t223 = t125
+            * Mask::select(ph[3].active, d.ef_k2sec * t126, F64s::<L>::splat(0.0));
+        let t224 = Mask::select(ph[3].active, t223, F64s::<L>::splat(0.0));
+        let t225 = -t219;
+        let t226 = t19 * t35;
+        let t227 = -t226;
+        let t228 = d.c6 * (-t31 - t32);
+        let t229 = 2.0 * t228;
+        let t230 = t27 + t228;
+        let t231 = t210
+            - (-2.0 * t219
+                + (t19 * (t218 + (-2.0 * t16 + -2.0 * t15)) + t24 * t220 - t26 * t35
+                    + t217) + t217)
+            - (wrist_acceleration * t228
+                + (shoulder_acceleration * (t28 + t229) + elbow_acceleration * t230));
+        let t232 = Mask::select(ph[2].active, t222, F64s::<L>::splat(0.0))
+            + (-(d.ee_k1pec * (d.ee_k2pec * t124)) + d.c65)
+            - (t224 + (p.ef_pesl_nm_per_rad + d.ef_k1pec * (d.ef_k2pec * t146)))
+            - (t54 + (t19 * t220 + (c4 * t5 + c4 * t6)) + t225) + t210
+            - shoulder_acceleration * t230 - t194 * t231;
+        let t233 = t199
+            * (t206 - (t54 + t225 + t227) - shoulder_acceleration * t228 - t195 * t231
+                - t198 * t232);
+        let t234 = t197 * t232 - t198 * t233;
+        let t235 = Mask::select(t109, F64s::<L>::splat(0.0), t222);
+        let t236 = Mask::select(t132, F64s::<L>::splat(0.0), t223);
+        let t237 = -2.0 * t13;
+        let t238 = t237 + t216;
+        let t239 = t216 - t13;
+        let t240 = t13 * t25;
+        let t241 = d.wf_k2sec * t148;
+        let t242 = t147 * Mask::select(ph[4].active, -t241, F64s::<L>::splat(0.0));
+        let t243 = t170
+            * Mask::select(ph[5].active, d.we_k2sec * t171, F64s::<L>::splat(0.0));
+        let t244 = Mask::select(ph[5].active, t243, F64s::<L>::splat(0.0));
+        let t245 = t22 + t228;
+        let t246 = t228 + t21;
+        let t247 = t55
+            - (t25 * t238
+                + (t23 * (t218 + t237)
+                    + (t26 * t239 + (-2.0 * t226 - t24 * t35) + t217)))
+            - (wrist_acceleration * t246
+                + (shoulder_acceleration * (t22 + t229) + elbow_acceleration * t245));
+        let t248 = t20 * elbow_acceleration;
+        let t249 = t55 - (t23 * t238 + (t54 + (-2.0 * t240 - t13 * t26 + t227)))
+            - (shoulder_acceleration * t245 + -2.0 * t248 - t20 * wrist_acceleration)
+            - t194 * t247;
+        let t250 = t199
+            * (t55
+                + (Mask::select(ph[4].active, t242, F64s::<L>::splat(0.0))
+                    + (-(d.wf_k1pec * (d.wf_k2pec * t169)) + d.c66)
+                    - (t244 + (p.we_pesl_nm_per_rad + d.we_k1pec * (d.we_k2pec * t191)))
+                    - (t23 * t239 + (t54 + (c8 * t9 - t240)) + t227))
+                - (shoulder_acceleration * t246 - t248) - t195 * t247 - t198 * t249);
+        let t251 = t197 * t249 - t198 * t250;
+        let t252 = Mask::select(t154, F64s::<L>::splat(0.0), t242);
+        let t253 = Mask::select(t177, F64s::<L>::splat(0.0), t243);
+        let t254 = d.c67 - (y[5] * t42 + y[4] * t38);
+        let t255 = y[5] * t43;
+        let t256 = d.c6 * (y[3] + t2) * t33;
+        let t257 = y[4] * t40;
+        let t258 = -(y[4] * t36);
+        let t259 = y[5] * t41;
+        let t260 = s8 * (d.c8 * (t1 + t2));
+        let t261 = -(t255 + (t256 + (t257 + (s4 * (d.c2 * t12) + s4 * (d.c5 * t12)))))
+            - t194 * t254;
+        let t262 = t199 * (-(t259 + (t256 + t260) + t258) - t195 * t254 - t198 * t261);
+        let t263 = t197 * t261 - t198 * t262;
+        let t264 = t255 + (y[3] * t38 + 2.0 * t257 - y[5] * t36);
+        let t265 = y[3] * d.c6 * t33;
+        let t266 = y[5] * t20;
+        let t267 = -2.0 * t266;
+        let t268 = d.c68
+            - (t265 + (y[3] * t40 + (s4 * (y[3] * d.c2) + (s4 * (y[3] * d.c5) + t267))))
+            + t194 * t264;
+        let t269 = t199
+            * (t195 * t264 - (t265 + (t260 - t266) - y[3] * t36) - t198 * t268);
+        let t270 = t197 * t268 - t198 * t269;
+        let t271 = y[4] * t43 + (y[3] * t42 + (2.0 * t259 + t258));
+        let t272 = y[4] * t20;
+        let t273 = t194 * t271 - (y[3] * t43 + (t265 + (t267 + -2.0 * t272)));
+        let t274 = t199
+            * (d.c69 - (y[3] * t41 + (t265 + (s8 * (t1 * d.c8) - t272))) + t195 * t271
+                - t198 * t273);
+        let t275 = t197 * t273 - t198 * t274;
+        let t276 = t57 * Mask::select(ph[0].active, t201, F64s::<L>::splat(0.0));
+        let t277 = Mask::select(ph[0].active, t276, F64s::<L>::splat(0.0));
+        let t278 = t194 * t277;
+        let t279 = t199 * (t198 * t278 - t195 * t277);
+        let t280 = -(t197 * t278) - t198 * t279;
+        let t281 = Mask::select(
+            t63,
+            F64s::<L>::splat(0.0),
+            p.se_mmax_nm
+                * (se_activation
+                    * (Mask::select(
+                        ph[0].active,
+                        -2.0 * (t61 * (t60 * d.c70)),
+                        F64s::<L>::splat(0.0),
+                    ) + d.c71)),
+        );
+        let t282 = p.se_mvsh * (p.se_mvvm_rad_s * (p.mver * (t281 / p.se_mmax_nm)));
+        let t283 = Mask::select(t64, F64s::<L>::splat(0.0), t276);
+        let t284 = p.mvshl * t282;
+        let t285 = t276 - t281;
+        let t286 = d.c22 * (d.c21 * t281);
+        let t287 = t194 * t204;
+        let t288 = t199 * (t195 * t204 - t198 * t287);
+        let t289 = t197 * t287 - t198 * t288;
+        let t290 = Mask::select(
+            t86,
+            F64s::<L>::splat(0.0),
+            p.sf_mmax_nm
+                * (sf_activation
+                    * (Mask::select(
+                        ph[1].active,
+                        -2.0 * (t84 * (t83 * d.c72)),
+                        F64s::<L>::splat(0.0),
+                    ) + d.c73)),
+        );
+        let t291 = p.sf_mvsh * (p.sf_mvvm_rad_s * (p.mver * (t290 / p.sf_mmax_nm)));
+        let t292 = p.mvshl * t291;
+        let t293 = t203 - t290;
+        let t294 = d.c22 * (d.c31 * t290);
+        let t295 = t102 * Mask::select(ph[2].active, t221, F64s::<L>::splat(0.0));
+        let t296 = Mask::select(ph[2].active, t295, F64s::<L>::splat(0.0));
+        let t297 = t199 * (t198 * t296);
+        let t298 = t197 * t296 + t198 * t297;
+        let t299 = Mask::select(
+            t108,
+            F64s::<L>::splat(0.0),
+            p.ee_mmax_nm
+                * (ee_activation
+                    * (Mask::select(
+                        ph[2].active,
+                        -2.0 * (t106 * (t105 * d.c74)),
+                        F64s::<L>::splat(0.0),
+                    ) + d.c75)),
+        );
+        let t300 = p.ee_mvsh * (p.ee_mvvm_rad_s * (p.mver * (t299 / p.ee_mmax_nm)));
+        let t301 = Mask::select(t109, F64s::<L>::splat(0.0), t295);
+        let t302 = p.mvshl * t300;
+        let t303 = t295 - t299;
+        let t304 = d.c22 * (d.c39 * t299);
+        let t305 = t199 * (t198 * t224);
+        let t306 = -(t197 * t224) - t198 * t305;
+        let t307 = Mask::select(
+            t131,
+            F64s::<L>::splat(0.0),
+            p.ef_mmax_nm
+                * (ef_activation
+                    * (Mask::select(
+                        ph[3].active,
+                        -2.0 * (t129 * (t128 * d.c76)),
+                        F64s::<L>::splat(0.0),
+                    ) + d.c77)),
+        );
+        let t308 = p.ef_mvsh * (p.ef_mvvm_rad_s * (p.mver * (t307 / p.ef_mmax_nm)));
+        let t309 = p.mvshl * t308;
+        let t310 = t223 - t307;
+        let t311 = d.c22 * (d.c46 * t307);
+        let t312 = t147 * Mask::select(ph[4].active, t241, F64s::<L>::splat(0.0));
+        let t313 = t199 * Mask::select(ph[4].active, t312, F64s::<L>::splat(0.0));
+        let t314 = t198 * t313;
+        let t315 = Mask::select(
+            t153,
+            F64s::<L>::splat(0.0),
+            p.wf_mmax_nm
+                * (wf_activation
+                    * (Mask::select(
+                        ph[4].active,
+                        -2.0 * (t151 * (t150 * d.c78)),
+                        F64s::<L>::splat(0.0),
+                    ) + d.c79)),
+        );
+        let t316 = p.wf_mvsh * (p.wf_mvvm_rad_s * (p.mver * (t315 / p.wf_mmax_nm)));
+        let t317 = Mask::select(t154, F64s::<L>::splat(0.0), t312);
+        let t318 = p.mvshl * t316;
+        let t319 = t312 - t315;
+        let t320 = d.c22 * (d.c54 * t315);
+        let t321 = t199 * t244;
+        let t322 = t198 * t321;
+        let t323 = Mask::select(
+            t176,
+            F64s::<L>::splat(0.0),
+            p.we_mmax_nm
+                * (we_activation
+                    * (Mask::select(
+                        ph[5].active,
+                        -2.0 * (t174 * (t173 * d.c80)),
+                        F64s::<L>::splat(0.0),
+                    ) + d.c81)),
+        );
+        let t324 = p.we_mvsh * (p.we_mvvm_rad_s * (p.mver * (t323 / p.we_mmax_nm)));
+        let t325 = p.mvshl * t324;
+        let t326 = t243 - t323;
+        let t327 = d.c22 * (d.c61 * t323);
+        jac[3] = t193 * t209 - t194 * t213 - t195 * t212;
+        jac[4] = t213;
+        jac[5] = t212;
+        jac[6] = Mask::select(
+            ph[0].active,
+            Mask::select(
+                t77,
+                -(se_bh * t214) / t67 - t68 * (t214 / t67),
+                Mask::select(
+                    t76,
+                    -(t69 * (t202 / t71 - t72 * (-t202 / t71))),
+                    -(t69 * (t202 / t74)),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[7] = Mask::select(
+            ph[1].active,
+            Mask::select(
+                t100,
+                -(sf_bh * t215) / t90 - t91 * (t215 / t90),
+                Mask::select(
+                    t99,
+                    -(t92 * (t203 / t94 - t95 * (-t203 / t94))),
+                    -(t92 * (t203 / t97)),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[15] = t193 * t231 - t194 * t234 - t195 * t233;
+        jac[16] = t234;
+        jac[17] = t233;
+        jac[20] = Mask::select(
+            ph[2].active,
+            Mask::select(
+                t122,
+                -(ee_bh * t235) / t112 - t113 * (t235 / t112),
+                Mask::select(
+                    t121,
+                    -(t114 * (t222 / t116 - t117 * (-t222 / t116))),
+                    -(t114 * (t222 / t119)),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[21] = Mask::select(
+            ph[3].active,
+            Mask::select(
+                t145,
+                -(ef_bh * t236) / t135 - t136 * (t236 / t135),
+                Mask::select(
+                    t144,
+                    -(t137 * (t223 / t139 - t140 * (-t223 / t139))),
+                    -(t137 * (t223 / t142)),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[27] = t193 * t247 - t194 * t251 - t195 * t250;
+        jac[28] = t251;
+        jac[29] = t250;
+        jac[34] = Mask::select(
+            ph[4].active,
+            Mask::select(
+                t167,
+                -(wf_bh * t252) / t157 - t158 * (t252 / t157),
+                Mask::select(
+                    t166,
+                    -(t159 * (t242 / t161 - t162 * (-t242 / t161))),
+                    -(t159 * (t242 / t164)),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[35] = Mask::select(
+            ph[5].active,
+            Mask::select(
+                t190,
+                -(we_bh * t253) / t180 - t181 * (t253 / t180),
+                Mask::select(
+                    t189,
+                    -(t182 * (t243 / t184 - t185 * (-t243 / t184))),
+                    -(t182 * (t243 / t187)),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[36] = F64s::<L>::splat(1.0);
+        jac[39] = t193 * t254 - t194 * t263 - t195 * t262;
+        jac[40] = t263;
+        jac[41] = t262;
+        jac[42] = Mask::select(
+            ph[0].active,
+            F64s::<L>::splat(0.0),
+            F64s::<L>::splat(1.0),
+        );
+        jac[43] = Mask::select(
+            ph[1].active,
+            F64s::<L>::splat(0.0),
+            F64s::<L>::splat(-1.0),
+        );
+        jac[49] = F64s::<L>::splat(1.0);
+        jac[51] = -(t193 * t264) - t194 * t270 - t195 * t269;
+        jac[52] = t270;
+        jac[53] = t269;
+        jac[56] = Mask::select(
+            ph[2].active,
+            F64s::<L>::splat(0.0),
+            F64s::<L>::splat(1.0),
+        );
+        jac[57] = Mask::select(
+            ph[3].active,
+            F64s::<L>::splat(0.0),
+            F64s::<L>::splat(-1.0),
+        );
+        jac[62] = F64s::<L>::splat(1.0);
+        jac[63] = -(t193 * t271) - t194 * t275 - t195 * t274;
+        jac[64] = t275;
+        jac[65] = t274;
+        jac[70] = Mask::select(
+            ph[4].active,
+            F64s::<L>::splat(0.0),
+            F64s::<L>::splat(1.0),
+        );
+        jac[71] = Mask::select(
+            ph[5].active,
+            F64s::<L>::splat(0.0),
+            F64s::<L>::splat(-1.0),
+        );
+        jac[75] = t193 * t277 - t194 * t280 - t195 * t279;
+        jac[76] = t280;
+        jac[77] = t279;
+        jac[78] = Mask::select(
+            ph[0].active,
+            Mask::select(
+                t77,
+                (t66 * t282 + se_bh * (t281 - t283)) / t67
+                    - t68 * ((t283 + p.se_mvsh * t281) / t67),
+                Mask::select(
+                    t76,
+                    -(t72 * t284 + t69 * (t285 / t71 - t72 * ((t286 - t285) / t71))),
+                    -((d.c23 + t75) * t284
+                        + t69
+                            * ((t285 - p.lengthening_pole_fraction * t286) / t74
+                                - t75 * (d.c24 * t286 / t74))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[87] = -(t193 * t204) - t194 * t289 - t195 * t288;
+        jac[88] = t289;
+        jac[89] = t288;
+        jac[91] = Mask::select(
+            ph[1].active,
+            Mask::select(
+                t100,
+                (t89 * t291 + sf_bh * (t290 - t215)) / t90
+                    - t91 * ((t215 + p.sf_mvsh * t290) / t90),
+                Mask::select(
+                    t99,
+                    -(t95 * t292 + t92 * (t293 / t94 - t95 * ((t294 - t293) / t94))),
+                    -((d.c23 + t98) * t292
+                        + t92
+                            * ((t293 - p.lengthening_pole_fraction * t294) / t97
+                                - t98 * (d.c24 * t294 / t97))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[99] = t195 * t297 - t194 * t298;
+        jac[100] = t298;
+        jac[101] = -t297;
+        jac[104] = Mask::select(
+            ph[2].active,
+            Mask::select(
+                t122,
+                (t111 * t300 + ee_bh * (t299 - t301)) / t112
+                    - t113 * ((t301 + p.ee_mvsh * t299) / t112),
+                Mask::select(
+                    t121,
+                    -(t117 * t302
+                        + t114 * (t303 / t116 - t117 * ((t304 - t303) / t116))),
+                    -((d.c23 + t120) * t302
+                        + t114
+                            * ((t303 - p.lengthening_pole_fraction * t304) / t119
+                                - t120 * (d.c24 * t304 / t119))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[111] = -(t194 * t306) - t195 * t305;
+        jac[112] = t306;
+        jac[113] = t305;
+        jac[117] = Mask::select(
+            ph[3].active,
+            Mask::select(
+                t145,
+                (t134 * t308 + ef_bh * (t307 - t236)) / t135
+                    - t136 * ((t236 + p.ef_mvsh * t307) / t135),
+                Mask::select(
+                    t144,
+                    -(t140 * t309
+                        + t137 * (t310 / t139 - t140 * ((t311 - t310) / t139))),
+                    -((d.c23 + t143) * t309
+                        + t137
+                            * ((t310 - p.lengthening_pole_fraction * t311) / t142
+                                - t143 * (d.c24 * t311 / t142))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[123] = t194 * t314 - t195 * t313;
+        jac[124] = -t314;
+        jac[125] = t313;
+        jac[130] = Mask::select(
+            ph[4].active,
+            Mask::select(
+                t167,
+                (t156 * t316 + wf_bh * (t315 - t317)) / t157
+                    - t158 * ((t317 + p.wf_mvsh * t315) / t157),
+                Mask::select(
+                    t166,
+                    -(t162 * t318
+                        + t159 * (t319 / t161 - t162 * ((t320 - t319) / t161))),
+                    -((d.c23 + t165) * t318
+                        + t159
+                            * ((t319 - p.lengthening_pole_fraction * t320) / t164
+                                - t165 * (d.c24 * t320 / t164))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[135] = t195 * t321 - t194 * t322;
+        jac[136] = t322;
+        jac[137] = -t321;
+        jac[143] = Mask::select(
+            ph[5].active,
+            Mask::select(
+                t190,
+                (t179 * t324 + we_bh * (t323 - t253)) / t180
+                    - t181 * ((t253 + p.we_mvsh * t323) / t180),
+                Mask::select(
+                    t189,
+                    -(t185 * t325
+                        + t182 * (t326 / t184 - t185 * ((t327 - t326) / t184))),
+                    -((d.c23 + t188) * t325
+                        + t182
+                            * ((t326 - p.lengthening_pole_fraction * t327) / t187
+                                - t188 * (d.c24 * t327 / t187))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+    }
+    /// [`Arm::time_derivative`] for `L` throws at once.
+    #[inline]
+    pub fn time_derivative_lanes<const L: usize>(
+        &self,
+        t: F64s<L>,
+        y: &[F64s<L>; DIM],
+        ph: &[MusclePhaseLanes<L>; N_MUSCLES],
+        dfdt: &mut [F64s<L>; DIM],
+    ) {
+        let (p, d) = (&self.p, &self.d);
+        *dfdt = [F64s::<L>::splat(0.0); DIM];
+        let (s1, c1) = y[1].sin_cos();
+        let (s2, c2) = y[2].sin_cos();
+        let t3 = d.c8 * c2;
+        let t4 = 2.0 * t3;
+        let t5 = c1 * d.c5;
+        let t6 = d.c2 * c1;
+        let mass_11 = t4 + d.c14;
+        let mass_12 = t3 + d.mass_22;
+        let t7 = d.c6 * (c1 * c2 - s2 * s1);
+        let mass_00 = 2.0 * t7 + (2.0 * t6 + (2.0 * t5 + (t4 + d.c13)));
+        let mass_01 = t7 + (t6 + (t5 + mass_11));
+        let mass_02 = mass_12 + t7;
+        let t8 = -t;
+        let t9 = ((ph[0].t0_s + t8) / ph[0].tau_s).exp();
+        let se_activation = Mask::select(
+            ph[0].active,
+            ph[0].base + ph[0].amp * t9,
+            F64s::<L>::splat(0.0),
+        );
+        let se_sec_stretch = y[6] - y[0];
+        let t10 = -1.0
+            + Mask::select(
+                ph[0].active,
+                (se_sec_stretch * d.se_k2sec).exp(),
+                F64s::<L>::splat(1.0),
+            );
+        let se_sec_torque_active = se_activation * d.se_k1sec * t10;
+        let t11 = p.shoulder_flexion_sign * (y[6] + d.c18) + d.c19;
+        let t12 = Mask::select(
+            ph[0].active,
+            (-(t11 / p.se_mxsh_rad).powi(2)).exp(),
+            F64s::<L>::splat(0.0),
+        ) + p.se_mxsl_per_rad * t11;
+        let t13 = p.se_mmax_nm * (se_activation * t12);
+        let t14 = F64s::lt(t13, F64s::<L>::splat(d.c20));
+        let se_isometric_torque = Mask::select(t14, F64s::<L>::splat(d.c20), t13);
+        let se_bh = p.se_mvsh
+            * (p.se_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
+        let t15 = F64s::lt(se_sec_torque_active, F64s::<L>::splat(0.0));
+        let t16 = Mask::select(t15, F64s::<L>::splat(0.0), se_sec_torque_active);
+        let t17 = se_isometric_torque - t16;
+        let t18 = t16 + p.se_mvsh * se_isometric_torque;
+        let t19 = p.mvshl * se_bh;
+        let t20 = se_sec_torque_active - se_isometric_torque;
+        let se_lengthening_pole = d.c22 * (se_isometric_torque * d.c21);
+        let t21 = se_lengthening_pole - t20;
+        let t22 = t20 / t21;
+        let t23 = p.lengthening_pole_fraction * se_lengthening_pole;
+        let t24 = se_lengthening_pole * d.c24;
+        let t25 = (t20 - t23) / t24;
+        let t26 = ((ph[1].t0_s + t8) / ph[1].tau_s).exp();
+        let sf_activation = Mask::select(
+            ph[1].active,
+            ph[1].base + ph[1].amp * t26,
+            F64s::<L>::splat(0.0),
+        );
+        let sf_sec_stretch = y[0] + y[7];
+        let t27 = -1.0
+            + Mask::select(
+                ph[1].active,
+                (sf_sec_stretch * d.sf_k2sec).exp(),
+                F64s::<L>::splat(1.0),
+            );
+        let sf_sec_torque_active = sf_activation * d.sf_k1sec * t27;
+        let t28 = p.shoulder_flexion_sign * (d.c18 - y[7]) + d.c29;
+        let t29 = Mask::select(
+            ph[1].active,
+            (-(t28 / p.sf_mxsh_rad).powi(2)).exp(),
+            F64s::<L>::splat(0.0),
+        ) + p.sf_mxsl_per_rad * t28;
+        let t30 = p.sf_mmax_nm * (sf_activation * t29);
+        let t31 = F64s::lt(t30, F64s::<L>::splat(d.c30));
+        let sf_isometric_torque = Mask::select(t31, F64s::<L>::splat(d.c30), t30);
+        let sf_bh = p.sf_mvsh
+            * (p.sf_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
+        let t32 = F64s::lt(sf_sec_torque_active, F64s::<L>::splat(0.0));
+        let t33 = Mask::select(t32, F64s::<L>::splat(0.0), sf_sec_torque_active);
+        let t34 = sf_isometric_torque - t33;
+        let t35 = t33 + p.sf_mvsh * sf_isometric_torque;
+        let t36 = p.mvshl * sf_bh;
+        let t37 = sf_sec_torque_active - sf_isometric_torque;
+        let sf_lengthening_pole = d.c22 * (sf_isometric_torque * d.c31);
+        let t38 = sf_lengthening_pole - t37;
+        let t39 = t37 / t38;
+        let t40 = p.lengthening_pole_fraction * sf_lengthening_pole;
+        let t41 = d.c24 * sf_lengthening_pole;
+        let t42 = (t37 - t40) / t41;
+        let t43 = ((ph[2].t0_s + t8) / ph[2].tau_s).exp();
+        let ee_activation = Mask::select(
+            ph[2].active,
+            ph[2].base + ph[2].amp * t43,
+            F64s::<L>::splat(0.0),
+        );
+        let ee_sec_stretch = y[8] - y[1];
+        let t44 = -1.0
+            + Mask::select(
+                ph[2].active,
+                (ee_sec_stretch * d.ee_k2sec).exp(),
+                F64s::<L>::splat(1.0),
+            );
+        let ee_sec_torque_active = ee_activation * d.ee_k1sec * t44;
+        let t45 = p.elbow_flexion_sign * (y[8] + d.c36) + d.c37;
+        let t46 = Mask::select(
+            ph[2].active,
+            (-(t45 / p.ee_mxsh_rad).powi(2)).exp(),
+            F64s::<L>::splat(0.0),
+        ) + p.ee_mxsl_per_rad * t45;
+        let t47 = p.ee_mmax_nm * (ee_activation * t46);
+        let t48 = F64s::lt(t47, F64s::<L>::splat(d.c38));
+        let ee_isometric_torque = Mask::select(t48, F64s::<L>::splat(d.c38), t47);
+        let ee_bh = p.ee_mvsh
+            * (p.ee_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
+        let t49 = F64s::lt(ee_sec_torque_active, F64s::<L>::splat(0.0));
+        let t50 = Mask::select(t49, F64s::<L>::splat(0.0), ee_sec_torque_active);
+        let t51 = ee_isometric_torque - t50;
+        let t52 = t50 + p.ee_mvsh * ee_isometric_torque;
+        let t53 = p.mvshl * ee_bh;
+        let t54 = ee_sec_torque_active - ee_isometric_torque;
+        let ee_lengthening_pole = d.c22 * (ee_isometric_torque * d.c39);
+        let t55 = ee_lengthening_pole - t54;
+        let t56 = t54 / t55;
+        let t57 = p.lengthening_pole_fraction * ee_lengthening_pole;
+        let t58 = d.c24 * ee_lengthening_pole;
+        let t59 = (t54 - t57) / t58;
+        let t60 = ((ph[3].t0_s + t8) / ph[3].tau_s).exp();
+        let ef_activation = Mask::select(
+            ph[3].active,
+            ph[3].base + ph[3].amp * t60,
+            F64s::<L>::splat(0.0),
+        );
+        let ef_sec_stretch = y[1] + y[9];
+        let t61 = -1.0
+            + Mask::select(
+                ph[3].active,
+                (ef_sec_stretch * d.ef_k2sec).exp(),
+                F64s::<L>::splat(1.0),
+            );
+        let ef_sec_torque_active = ef_activation * d.ef_k1sec * t61;
+        let t62 = p.elbow_flexion_sign * (d.c36 - y[9]) + d.c44;
+        let t63 = Mask::select(
+            ph[3].active,
+            (-(t62 / p.ef_mxsh_rad).powi(2)).exp(),
+            F64s::<L>::splat(0.0),
+        ) + p.ef_mxsl_per_rad * t62;
+        let t64 = p.ef_mmax_nm * (ef_activation * t63);
+        let t65 = F64s::lt(t64, F64s::<L>::splat(d.c45));
+        let ef_isometric_torque = Mask::select(t65, F64s::<L>::splat(d.c45), t64);
+        let ef_bh = p.ef_mvsh
+            * (p.ef_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
+        let t66 = F64s::lt(ef_sec_torque_active, F64s::<L>::splat(0.0));
+        let t67 = Mask::select(t66, F64s::<L>::splat(0.0), ef_sec_torque_active);
+        let t68 = ef_isometric_torque - t67;
+        let t69 = t67 + p.ef_mvsh * ef_isometric_torque;
+        let t70 = p.mvshl * ef_bh;
+        let t71 = ef_sec_torque_active - ef_isometric_torque;
+        let ef_lengthening_pole = d.c22 * (ef_isometric_torque * d.c46);
+        let t72 = ef_lengthening_pole - t71;
+        let t73 = t71 / t72;
+        let t74 = p.lengthening_pole_fraction * ef_lengthening_pole;
+        let t75 = d.c24 * ef_lengthening_pole;
+        let t76 = (t71 - t74) / t75;
+        let t77 = ((ph[4].t0_s + t8) / ph[4].tau_s).exp();
+        let wf_activation = Mask::select(
+            ph[4].active,
+            ph[4].base + ph[4].amp * t77,
+            F64s::<L>::splat(0.0),
+        );
+        let wf_sec_stretch = y[10] - y[2];
+        let t78 = -1.0
+            + Mask::select(
+                ph[4].active,
+                (wf_sec_stretch * d.wf_k2sec).exp(),
+                F64s::<L>::splat(1.0),
+            );
+        let wf_sec_torque_active = wf_activation * d.wf_k1sec * t78;
+        let t79 = p.wrist_flexion_sign * (y[10] + d.c51) + d.c52;
+        let t80 = Mask::select(
+            ph[4].active,
+            (-(t79 / p.wf_mxsh_rad).powi(2)).exp(),
+            F64s::<L>::splat(0.0),
+        ) + p.wf_mxsl_per_rad * t79;
+        let t81 = p.wf_mmax_nm * (wf_activation * t80);
+        let t82 = F64s::lt(t81, F64s::<L>::splat(d.c53));
+        let wf_isometric_torque = Mask::select(t82, F64s::<L>::splat(d.c53), t81);
+        let wf_bh = p.wf_mvsh
+            * (p.wf_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
+        let t83 = F64s::lt(wf_sec_torque_active, F64s::<L>::splat(0.0));
+        let t84 = Mask::select(t83, F64s::<L>::splat(0.0), wf_sec_torque_active);
+        let t85 = wf_isometric_torque - t84;
+        let t86 = t84 + p.wf_mvsh * wf_isometric_torque;
+        let t87 = p.mvshl * wf_bh;
+        let t88 = wf_sec_torque_active - wf_isometric_torque;
+        let wf_lengthening_pole = d.c22 * (wf_isometric_torque * d.c54);
+        let t89 = wf_lengthening_pole - t88;
+        let t90 = t88 / t89;
+        let t91 = p.lengthening_pole_fraction * wf_lengthening_pole;
+        let t92 = d.c24 * wf_lengthening_pole;
+        let t93 = (t88 - t91) / t92;
+        let t94 = ((ph[5].t0_s + t8) / ph[5].tau_s).exp();
+        let we_activation = Mask::select(
+            ph[5].active,
+            ph[5].base + ph[5].amp * t94,
+            F64s::<L>::splat(0.0),
+        );
+        let we_sec_stretch = y[2] + y[11];
+        let t95 = -1.0
+            + Mask::select(
+                ph[5].active,
+                (we_sec_stretch * d.we_k2sec).exp(),
+                F64s::<L>::splat(1.0),
+            );
+        let we_sec_torque_active = we_activation * d.we_k1sec * t95;
+        let t96 = p.wrist_flexion_sign * (d.c51 - y[11]) + d.c59;
+        let t97 = Mask::select(
+            ph[5].active,
+            (-(t96 / p.we_mxsh_rad).powi(2)).exp(),
+            F64s::<L>::splat(0.0),
+        ) + p.we_mxsl_per_rad * t96;
+        let t98 = p.we_mmax_nm * (we_activation * t97);
+        let t99 = F64s::lt(t98, F64s::<L>::splat(d.c60));
+        let we_isometric_torque = Mask::select(t99, F64s::<L>::splat(d.c60), t98);
+        let we_bh = p.we_mvsh
+            * (p.we_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
+        let t100 = F64s::lt(we_sec_torque_active, F64s::<L>::splat(0.0));
+        let t101 = Mask::select(t100, F64s::<L>::splat(0.0), we_sec_torque_active);
+        let t102 = we_isometric_torque - t101;
+        let t103 = t101 + p.we_mvsh * we_isometric_torque;
+        let t104 = p.mvshl * we_bh;
+        let t105 = we_sec_torque_active - we_isometric_torque;
+        let we_lengthening_pole = d.c22 * (we_isometric_torque * d.c61);
+        let t106 = we_lengthening_pole - t105;
+        let t107 = t105 / t106;
+        let t108 = p.lengthening_pole_fraction * we_lengthening_pole;
+        let t109 = d.c24 * we_lengthening_pole;
+        let t110 = (t105 - t108) / t109;
+        let t111 = 1.0 / mass_00;
+        let t112 = mass_01 * t111;
+        let t113 = mass_02 * t111;
+        let t114 = mass_11 - mass_00 * t112.powi(2);
+        let t115 = 1.0 / t114;
+        let t116 = t115 * (mass_12 - mass_00 * (t112 * t113));
+        let t117 = Mask::select(
+            ph[0].active,
+            ph[0].amp * (t9 * (-1.0 / ph[0].tau_s)),
+            F64s::<L>::splat(0.0),
+        );
+        let t118 = t10 * (d.se_k1sec * t117);
+        let t119 = Mask::select(
+            ph[1].active,
+            ph[1].amp * (t26 * (-1.0 / ph[1].tau_s)),
+            F64s::<L>::splat(0.0),
+        );
+        let t120 = t27 * (d.sf_k1sec * t119);
+        let t121 = Mask::select(ph[0].active, t118, F64s::<L>::splat(0.0))
+            - Mask::select(ph[1].active, t120, F64s::<L>::splat(0.0));
+        let t122 = Mask::select(
+            ph[2].active,
+            ph[2].amp * (t43 * (-1.0 / ph[2].tau_s)),
+            F64s::<L>::splat(0.0),
+        );
+        let t123 = t44 * (d.ee_k1sec * t122);
+        let t124 = Mask::select(
+            ph[3].active,
+            ph[3].amp * (t60 * (-1.0 / ph[3].tau_s)),
+            F64s::<L>::splat(0.0),
+        );
+        let t125 = t61 * (d.ef_k1sec * t124);
+        let t126 = Mask::select(
+            ph[4].active,
+            ph[4].amp * (t77 * (-1.0 / ph[4].tau_s)),
+            F64s::<L>::splat(0.0),
+        );
+        let t127 = t78 * (d.wf_k1sec * t126);
+        let t128 = Mask::select(
+            ph[5].active,
+            ph[5].amp * (t94 * (-1.0 / ph[5].tau_s)),
+            F64s::<L>::splat(0.0),
+        );
+        let t129 = t95 * (d.we_k1sec * t128);
+        let t130 = Mask::select(ph[2].active, t123, F64s::<L>::splat(0.0))
+            - Mask::select(ph[3].active, t125, F64s::<L>::splat(0.0)) - t112 * t121;
+        let t131 = 1.0 / (d.mass_22 - mass_00 * t113.powi(2) - t114 * t116.powi(2))
+            * (Mask::select(ph[4].active, t127, F64s::<L>::splat(0.0))
+                - Mask::select(ph[5].active, t129, F64s::<L>::splat(0.0)) - t113 * t121
+                - t116 * t130);
+        let t132 = t115 * t130 - t116 * t131;
+        let t133 = Mask::select(t14, F64s::<L>::splat(0.0), p.se_mmax_nm * (t12 * t117));
+        let t134 = p.se_mvsh * (p.se_mvvm_rad_s * (p.mver * (t133 / p.se_mmax_nm)));
+        let t135 = Mask::select(t15, F64s::<L>::splat(0.0), t118);
+        let t136 = p.mvshl * t134;
+        let t137 = t118 - t133;
+        let t138 = d.c22 * (d.c21 * t133);
+        let t139 = Mask::select(t31, F64s::<L>::splat(0.0), p.sf_mmax_nm * (t29 * t119));
+        let t140 = p.sf_mvsh * (p.sf_mvvm_rad_s * (p.mver * (t139 / p.sf_mmax_nm)));
+        let t141 = Mask::select(t32, F64s::<L>::splat(0.0), t120);
+        let t142 = p.mvshl * t140;
+        let t143 = t120 - t139;
+        let t144 = d.c22 * (d.c31 * t139);
+        let t145 = Mask::select(t48, F64s::<L>::splat(0.0), p.ee_mmax_nm * (t46 * t122));
+        let t146 = p.ee_mvsh * (p.ee_mvvm_rad_s * (p.mver * (t145 / p.ee_mmax_nm)));
+        let t147 = Mask::select(t49, F64s::<L>::splat(0.0), t123);
+        let t148 = p.mvshl * t146;
+        let t149 = t123 - t145;
+        let t150 = d.c22 * (d.c39 * t145);
+        let t151 = Mask::select(t65, F64s::<L>::splat(0.0), p.ef_mmax_nm * (t63 * t124));
+        let t152 = p.ef_mvsh * (p.ef_mvvm_rad_s * (p.mver * (t151 / p.ef_mmax_nm)));
+        let t153 = Mask::select(t66, F64s::<L>::splat(0.0), t125);
+        let t154 = p.mvshl * t152;
+        let t155 = t125 - t151;
+        let t156 = d.c22 * (d.c46 * t151);
+        let t157 = Mask::select(t82, F64s::<L>::splat(0.0), p.wf_mmax_nm * (t80 * t126));
+        let t158 = p.wf_mvsh * (p.wf_mvvm_rad_s * (p.mver * (t157 / p.wf_mmax_nm)));
+        let t159 = Mask::select(t83, F64s::<L>::splat(0.0), t127);
+        let t160 = p.mvshl * t158;
+        let t161 = t127 - t157;
+        let t162 = d.c22 * (d.c54 * t157);
+        let t163 = Mask::select(t99, F64s::<L>::splat(0.0), p.we_mmax_nm * (t97 * t128));
+        let t164 = p.we_mvsh * (p.we_mvvm_rad_s * (p.mver * (t163 / p.we_mmax_nm)));
+        let t165 = Mask::select(t100, F64s::<L>::splat(0.0), t129);
+        let t166 = p.mvshl * t164;
+        let t167 = t129 - t163;
+        let t168 = d.c22 * (d.c61 * t163);
+        dfdt[3] = t111 * t121 - t112 * t132 - t113 * t131;
+        dfdt[4] = t132;
+        dfdt[5] = t131;
+        dfdt[6] = Mask::select(
+            ph[0].active,
+            Mask::select(
+                F64s::lt(se_sec_torque_active, se_isometric_torque),
+                (t17 * t134 + se_bh * (t133 - t135)) / t18
+                    - se_bh * t17 / t18 * ((t135 + p.se_mvsh * t133) / t18),
+                Mask::select(
+                    F64s::lt(t20, t23),
+                    -(t22 * t136 + t19 * (t137 / t21 - t22 * ((t138 - t137) / t21))),
+                    -((d.c23 + t25) * t136
+                        + t19
+                            * ((t137 - p.lengthening_pole_fraction * t138) / t24
+                                - t25 * (d.c24 * t138 / t24))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        dfdt[7] = Mask::select(
+            ph[1].active,
+            Mask::select(
+                F64s::lt(sf_sec_torque_active, sf_isometric_torque),
+                (t34 * t140 + sf_bh * (t139 - t141)) / t35
+                    - sf_bh * t34 / t35 * ((t141 + p.sf_mvsh * t139) / t35),
+                Mask::select(
+                    F64s::lt(t37, t40),
+                    -(t39 * t142 + t36 * (t143 / t38 - t39 * ((t144 - t143) / t38))),
+                    -((d.c23 + t42) * t142
+                        + t36
+                            * ((t143 - p.lengthening_pole_fraction * t144) / t41
+                                - t42 * (d.c24 * t144 / t41))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        dfdt[8] = Mask::select(
+            ph[2].active,
+            Mask::select(
+                F64s::lt(ee_sec_torque_active, ee_isometric_torque),
+                (t51 * t146 + ee_bh * (t145 - t147)) / t52
+                    - ee_bh * t51 / t52 * ((t147 + p.ee_mvsh * t145) / t52),
+                Mask::select(
+                    F64s::lt(t54, t57),
+                    -(t56 * t148 + t53 * (t149 / t55 - t56 * ((t150 - t149) / t55))),
+                    -((d.c23 + t59) * t148
+                        + t53
+                            * ((t149 - p.lengthening_pole_fraction * t150) / t58
+                                - t59 * (d.c24 * t150 / t58))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        dfdt[9] = Mask::select(
+            ph[3].active,
+            Mask::select(
+                F64s::lt(ef_sec_torque_active, ef_isometric_torque),
+                (t68 * t152 + ef_bh * (t151 - t153)) / t69
+                    - ef_bh * t68 / t69 * ((t153 + p.ef_mvsh * t151) / t69),
+                Mask::select(
+                    F64s::lt(t71, t74),
+                    -(t73 * t154 + t70 * (t155 / t72 - t73 * ((t156 - t155) / t72))),
+                    -((d.c23 + t76) * t154
+                        + t70
+                            * ((t155 - p.lengthening_pole_fraction * t156) / t75
+                                - t76 * (d.c24 * t156 / t75))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        dfdt[10] = Mask::select(
+            ph[4].active,
+            Mask::select(
+                F64s::lt(wf_sec_torque_active, wf_isometric_torque),
+                (t85 * t158 + wf_bh * (t157 - t159)) / t86
+                    - wf_bh * t85 / t86 * ((t159 + p.wf_mvsh * t157) / t86),
+                Mask::select(
+                    F64s::lt(t88, t91),
+                    -(t90 * t160 + t87 * (t161 / t89 - t90 * ((t162 - t161) / t89))),
+                    -((d.c23 + t93) * t160
+                        + t87
+                            * ((t161 - p.lengthening_pole_fraction * t162) / t92
+                                - t93 * (d.c24 * t162 / t92))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        dfdt[11] = Mask::select(
+            ph[5].active,
+            Mask::select(
+                F64s::lt(we_sec_torque_active, we_isometric_torque),
+                (t102 * t164 + we_bh * (t163 - t165)) / t103
+                    - we_bh * t102 / t103 * ((t165 + p.we_mvsh * t163) / t103),
+                Mask::select(
+                    F64s::lt(t105, t108),
+                    -(t107 * t166
+                        + t104 * (t167 / t106 - t107 * ((t168 - t167) / t106))),
+                    -((d.c23 + t110) * t166
+                        + t104
+                            * ((t167 - p.lengthening_pole_fraction * t168) / t109
+                                - t110 * (d.c24 * t168 / t109))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+    }
+    /// f, ∂f/∂y and ∂f/∂t for `L` throws in one pass: what a Rosenbrock step
+    /// needs at its start, for less than the three calls cost apart.
+    #[inline]
+    pub fn derivatives_lanes<const L: usize>(
+        &self,
+        t: F64s<L>,
+        y: &[F64s<L>; DIM],
+        ph: &[MusclePhaseLanes<L>; N_MUSCLES],
+        dy: &mut [F64s<L>; DIM],
+        jac: &mut [F64s<L>; DIM * DIM],
+        dfdt: &mut [F64s<L>; DIM],
+    ) {
+        let (p, d) = (&self.p, &self.d);
+        *jac = [F64s::<L>::splat(0.0); DIM * DIM];
+        *dfdt = [F64s::<L>::splat(0.0); DIM];
+        let t1 = y[3] + y[4];
+        let t2 = y[5] + t1;
+        let t3 = y[3] * t1;
+        let (s4, c4) = y[1].sin_cos();
+        let t5 = d.c2 * t3;
+        let t6 = t3 * d.c5;
+        let t7 = d.c6 * (y[3] * t2);
+        let (s8, c8) = y[2].sin_cos();
+        let t9 = d.c8 * (t1 * t2);
+        let (s10, c10) = y[0].sin_cos();
+        let t11 = p.upper_arm_length_m * c10;
+        let t12 = y[3] + t1;
+        let t13 = d.c8 * c8;
+        let t14 = 2.0 * t13;
+        let t15 = c4 * d.c5;
+        let t16 = d.c2 * c4;
+        let mass_11 = t14 + d.c14;
+        let mass_12 = t13 + d.mass_22;
+        let t17 = d.c2 * s4;
+        let t18 = d.c5 * s4;
+        let t19 = y[3] * y[4];
+        let t20 = d.c8 * s8;
+        let t21 = -t20;
+        let t22 = -2.0 * t20;
+        let t23 = y[3] * y[5];
+        let t24 = y[4] * y[4];
+        let t25 = y[4] * y[5];
+        let t26 = y[5] * y[5];
+        let t27 = -t17 - t18;
+        let t28 = -2.0 * t17 + -2.0 * t18;
+        let t29 = p.upper_arm_length_m * s10;
+        let t30 = t20 * t25;
+        let t31 = c8 * s4;
+        let t32 = c4 * s8;
+        let t33 = t31 + t32;
+        let t34 = c4 * c8 - s8 * s4;
+        let t35 = d.c6 * t34;
+        let mass_00 = 2.0 * t35 + (2.0 * t16 + (2.0 * t15 + (t14 + d.c13)));
+        let mass_01 = t35 + (t16 + (t15 + mass_11));
+        let mass_02 = mass_12 + t35;
+        let t36 = d.c6 * t33;
+        let t37 = -2.0 * t36;
+        let t38 = t28 + t37;
+        let t39 = -t36;
+        let t40 = t27 + t39;
+        let t41 = t21 + t39;
+        let t42 = t22 + t37;
+        let t43 = t22 + t39;
+        let t44 = t7 * t33;
+        let t45 = c4 * s10;
+        let t46 = c10 * s4;
+        let t47 = t45 + t46;
+        let t48 = c4 * c10 - s4 * s10;
+        let t49 = -(d.c11 * (p.forearm_cm_from_proximal_m * t47));
+        let t50 = c8 * t48;
+        let t51 = d.c12 * (p.hand_cm_from_proximal_m * (s8 * t48 + c8 * t47));
+        let t52 = -t51;
+        let t53 = -(d.c12 * (p.forearm_length_m * t47));
+        let t54 = t7 * t34;
+        let t55 = d.c12 * (p.hand_cm_from_proximal_m * (t50 - s8 * t47));
+        let t56 = -t;
+        let t57 = ((ph[0].t0_s + t56) / ph[0].tau_s).exp();
+        let se_activation = Mask::select(
+            ph[0].active,
+            ph[0].base + ph[0].amp * t57,
+            F64s::<L>::splat(0.0),
+        );
+        let se_sec_stretch = y[6] - y[0];
+        let t58 = se_activation * d.se_k1sec;
+        let t59 = (se_sec_stretch * d.se_k2sec).exp();
+        let t60 = -1.0 + Mask::select(ph[0].active, t59, F64s::<L>::splat(1.0));
+        let se_sec_torque_active = t58 * t60;
+        let t61 = p.shoulder_flexion_sign * (y[6] + d.c18) + d.c19;
+        let t62 = t61 / p.se_mxsh_rad;
+        let t63 = (-t62.powi(2)).exp();
+        let t64 = Mask::select(ph[0].active, t63, F64s::<L>::splat(0.0))
+            + p.se_mxsl_per_rad * t61;
+        let t65 = p.se_mmax_nm * (se_activation * t64);
+        let t66 = F64s::lt(t65, F64s::<L>::splat(d.c20));
+        let se_isometric_torque = Mask::select(t66, F64s::<L>::splat(d.c20), t65);
+        let se_bh = p.se_mvsh
+            * (p.se_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
+        let t67 = F64s::lt(se_sec_torque_active, F64s::<L>::splat(0.0));
+        let t68 = Mask::select(t67, F64s::<L>::splat(0.0), se_sec_torque_active);
+        let t69 = se_isometric_torque - t68;
+        let t70 = t68 + p.se_mvsh * se_isometric_torque;
+        let t71 = se_bh * t69 / t70;
+        let t72 = p.mvshl * se_bh;
+        let t73 = se_sec_torque_active - se_isometric_torque;
+        let se_lengthening_pole = d.c22 * (se_isometric_torque * d.c21);
+        let t74 = se_lengthening_pole - t73;
+        let t75 = t73 / t74;
+        let t76 = p.lengthening_pole_fraction * se_lengthening_pole;
+        let t77 = se_lengthening_pole * d.c24;
+        let t78 = (t73 - t76) / t77;
+        let t79 = d.c23 + t78;
+        let t80 = F64s::lt(t73, t76);
+        let t81 = F64s::lt(se_sec_torque_active, se_isometric_torque);
+        let se_cc_velocity = Mask::select(
+            ph[0].active,
+            Mask::select(t81, t71, Mask::select(t80, -(t72 * t75), -(t72 * t79))),
+            y[3],
+        );
+        let se_sec_torque = Mask::select(
+            ph[0].active,
+            se_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
+        let t82 = y[0] + d.c18;
+        let t83 = (-(t82 * d.se_k2pec)).exp();
+        let se_pec_torque = d.se_k1pec * (-1.0 + t83) - p.se_pesl_nm_per_rad * t82;
+        let se_torque = se_sec_torque + se_pec_torque;
+        let t84 = ((ph[1].t0_s + t56) / ph[1].tau_s).exp();
+        let sf_activation = Mask::select(
+            ph[1].active,
+            ph[1].base + ph[1].amp * t84,
+            F64s::<L>::splat(0.0),
+        );
+        let sf_sec_stretch = y[0] + y[7];
+        let t85 = sf_activation * d.sf_k1sec;
+        let t86 = (sf_sec_stretch * d.sf_k2sec).exp();
+        let t87 = -1.0 + Mask::select(ph[1].active, t86, F64s::<L>::splat(1.0));
+        let sf_sec_torque_active = t85 * t87;
+        let t88 = p.shoulder_flexion_sign * (d.c18 - y[7]) + d.c29;
+        let t89 = t88 / p.sf_mxsh_rad;
+        let t90 = (-t89.powi(2)).exp();
+        let t91 = Mask::select(ph[1].active, t90, F64s::<L>::splat(0.0))
+            + p.sf_mxsl_per_rad * t88;
+        let t92 = p.sf_mmax_nm * (sf_activation * t91);
+        let t93 = F64s::lt(t92, F64s::<L>::splat(d.c30));
+        let sf_isometric_torque = Mask::select(t93, F64s::<L>::splat(d.c30), t92);
+        let sf_bh = p.sf_mvsh
+            * (p.sf_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
+        let t94 = F64s::lt(sf_sec_torque_active, F64s::<L>::splat(0.0));
+        let t95 = Mask::select(t94, F64s::<L>::splat(0.0), sf_sec_torque_active);
+        let t96 = sf_isometric_torque - t95;
+        let t97 = t95 + p.sf_mvsh * sf_isometric_torque;
+        let t98 = sf_bh * t96 / t97;
+        let t99 = p.mvshl * sf_bh;
+        let t100 = sf_sec_torque_active - sf_isometric_torque;
+        let sf_lengthening_pole = d.c22 * (sf_isometric_torque * d.c31);
+        let t101 = sf_lengthening_pole - t100;
+        let t102 = t100 / t101;
+        let t103 = p.lengthening_pole_fraction * sf_lengthening_pole;
+        let t104 = d.c24 * sf_lengthening_pole;
+        let t105 = (t100 - t103) / t104;
+        let t106 = d.c23 + t105;
+        let t107 = F64s::lt(t100, t103);
+        let t108 = F64s::lt(sf_sec_torque_active, sf_isometric_torque);
+        let sf_cc_velocity = Mask::select(
+            ph[1].active,
+            Mask::select(t108, t98, Mask::select(t107, -(t99 * t102), -(t99 * t106))),
+            -y[3],
+        );
+        let sf_sec_torque = Mask::select(
+            ph[1].active,
+            sf_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
+        let t109 = (t82 * d.sf_k2pec).exp();
+        let sf_pec_torque = d.sf_k1pec * (-1.0 + t109) + p.sf_pesl_nm_per_rad * t82;
+        let sf_torque = sf_sec_torque + sf_pec_torque;
+        let t110 = ((ph[2].t0_s + t56) / ph[2].tau_s).exp();
+        let ee_activation = Mask::select(
+            ph[2].active,
+            ph[2].base + ph[2].amp * t110,
+            F64s::<L>::splat(0.0),
+        );
+        let ee_sec_stretch = y[8] - y[1];
+        let t111 = ee_activation * d.ee_k1sec;
+        let t112 = (ee_sec_stretch * d.ee_k2sec).exp();
+        let t113 = -1.0 + Mask::select(ph[2].active, t112, F64s::<L>::splat(1.0));
+        let ee_sec_torque_active = t111 * t113;
+        let t114 = p.elbow_flexion_sign * (y[8] + d.c36) + d.c37;
+        let t115 = t114 / p.ee_mxsh_rad;
+        let t116 = (-t115.powi(2)).exp();
+        let t117 = Mask::select(ph[2].active, t116, F64s::<L>::splat(0.0))
+            + p.ee_mxsl_per_rad * t114;
+        let t118 = p.ee_mmax_nm * (ee_activation * t117);
+        let t119 = F64s::lt(t118, F64s::<L>::splat(d.c38));
+        let ee_isometric_torque = Mask::select(t119, F64s::<L>::splat(d.c38), t118);
+        let ee_bh = p.ee_mvsh
+            * (p.ee_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
+        let t120 = F64s::lt(ee_sec_torque_active, F64s::<L>::splat(0.0));
+        let t121 = Mask::select(t120, F64s::<L>::splat(0.0), ee_sec_torque_active);
+        let t122 = ee_isometric_torque - t121;
+        let t123 = t121 + p.ee_mvsh * ee_isometric_torque;
+        let t124 = ee_bh * t122 / t123;
+        let t125 = p.mvshl * ee_bh;
+        let t126 = ee_sec_torque_active - ee_isometric_torque;
+        let ee_lengthening_pole = d.c22 * (ee_isometric_torque * d.c39);
+        let t127 = ee_lengthening_pole - t126;
+        let t128 = t126 / t127;
+        let t129 = p.lengthening_pole_fraction * ee_lengthening_pole;
+        let t130 = d.c24 * ee_lengthening_pole;
+        let t131 = (t126 - t129) / t130;
+        let t132 = d.c23 + t131;
+        let t133 = F64s::lt(t126, t129);
+        let t134 = F64s::lt(ee_sec_torque_active, ee_isometric_torque);
+        let ee_cc_velocity = Mask::select(
+            ph[2].active,
+            Mask::select(t134, t124, Mask::select(t133, -(t125 * t128), -(t125 * t132))),
+            y[4],
+        );
+        let ee_sec_torque = Mask::select(
+            ph[2].active,
+            ee_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
+        let t135 = y[1] + d.c36;
+        let t136 = (-(t135 * d.ee_k2pec)).exp();
+        let ee_pec_torque = d.ee_k1pec * (-1.0 + t136) - p.ee_pesl_nm_per_rad * t135;
+        let ee_torque = ee_sec_torque + ee_pec_torque;
+        let t137 = ((ph[3].t0_s + t56) / ph[3].tau_s).exp();
+        let ef_activation = Mask::select(
+            ph[3].active,
+            ph[3].base + ph[3].amp * t137,
+            F64s::<L>::splat(0.0),
+        );
+        let ef_sec_stretch = y[1] + y[9];
+        let t138 = ef_activation * d.ef_k1sec;
+        let t139 = (ef_sec_stretch * d.ef_k2sec).exp();
+        let t140 = -1.0 + Mask::select(ph[3].active, t139, F64s::<L>::splat(1.0));
+        let ef_sec_torque_active = t138 * t140;
+        let t141 = p.elbow_flexion_sign * (d.c36 - y[9]) + d.c44;
+        let t142 = t141 / p.ef_mxsh_rad;
+        let t143 = (-t142.powi(2)).exp();
+        let t144 = Mask::select(ph[3].active, t143, F64s::<L>::splat(0.0))
+            + p.ef_mxsl_per_rad * t141;
+        let t145 = p.ef_mmax_nm * (ef_activation * t144);
+        let t146 = F64s::lt(t145, F64s::<L>::splat(d.c45));
+        let ef_isometric_torque = Mask::select(t146, F64s::<L>::splat(d.c45), t145);
+        let ef_bh = p.ef_mvsh
+            * (p.ef_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
+        let t147 = F64s::lt(ef_sec_torque_active, F64s::<L>::splat(0.0));
+        let t148 = Mask::select(t147, F64s::<L>::splat(0.0), ef_sec_torque_active);
+        let t149 = ef_isometric_torque - t148;
+        let t150 = t148 + p.ef_mvsh * ef_isometric_torque;
+        let t151 = ef_bh * t149 / t150;
+        let t152 = p.mvshl * ef_bh;
+        let t153 = ef_sec_torque_active - ef_isometric_torque;
+        let ef_lengthening_pole = d.c22 * (ef_isometric_torque * d.c46);
+        let t154 = ef_lengthening_pole - t153;
+        let t155 = t153 / t154;
+        let t156 = p.lengthening_pole_fraction * ef_lengthening_pole;
+        let t157 = d.c24 * ef_lengthening_pole;
+        let t158 = (t153 - t156) / t157;
+        let t159 = d.c23 + t158;
+        let t160 = F64s::lt(t153, t156);
+        let t161 = F64s::lt(ef_sec_torque_active, ef_isometric_torque);
+        let ef_cc_velocity = Mask::select(
+            ph[3].active,
+            Mask::select(t161, t151, Mask::select(t160, -(t152 * t155), -(t152 * t159))),
+            -y[4],
+        );
+        let ef_sec_torque = Mask::select(
+            ph[3].active,
+            ef_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
+        let t162 = (t135 * d.ef_k2pec).exp();
+        let ef_pec_torque = d.ef_k1pec * (-1.0 + t162) + p.ef_pesl_nm_per_rad * t135;
+        let ef_torque = ef_sec_torque + ef_pec_torque;
+        let t163 = ((ph[4].t0_s + t56) / ph[4].tau_s).exp();
+        let wf_activation = Mask::select(
+            ph[4].active,
+            ph[4].base + ph[4].amp * t163,
+            F64s::<L>::splat(0.0),
+        );
+        let wf_sec_stretch = y[10] - y[2];
+        let t164 = wf_activation * d.wf_k1sec;
+        let t165 = (wf_sec_stretch * d.wf_k2sec).exp();
+        let t166 = -1.0 + Mask::select(ph[4].active, t165, F64s::<L>::splat(1.0));
+        let wf_sec_torque_active = t164 * t166;
+        let t167 = p.wrist_flexion_sign * (y[10] + d.c51) + d.c52;
+        let t168 = t167 / p.wf_mxsh_rad;
+        let t169 = (-t168.powi(2)).exp();
+        let t170 = Mask::select(ph[4].active, t169, F64s::<L>::splat(0.0))
+            + p.wf_mxsl_per_rad * t167;
+        let t171 = p.wf_mmax_nm * (wf_activation * t170);
+        let t172 = F64s::lt(t171, F64s::<L>::splat(d.c53));
+        let wf_isometric_torque = Mask::select(t172, F64s::<L>::splat(d.c53), t171);
+        let wf_bh = p.wf_mvsh
+            * (p.wf_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
+        let t173 = F64s::lt(wf_sec_torque_active, F64s::<L>::splat(0.0));
+        let t174 = Mask::select(t173, F64s::<L>::splat(0.0), wf_sec_torque_active);
+        let t175 = wf_isometric_torque - t174;
+        let t176 = t174 + p.wf_mvsh * wf_isometric_torque;
+        let t177 = wf_bh * t175 / t176;
+        let t178 = p.mvshl * wf_bh;
+        let t179 = wf_sec_torque_active - wf_isometric_torque;
+        let wf_lengthening_pole = d.c22 * (wf_isometric_torque * d.c54);
+        let t180 = wf_lengthening_pole - t179;
+        let t181 = t179 / t180;
+        let t182 = p.lengthening_pole_fraction * wf_lengthening_pole;
+        let t183 = d.c24 * wf_lengthening_pole;
+        let t184 = (t179 - t182) / t183;
+        let t185 = d.c23 + t184;
+        let t186 = F64s::lt(t179, t182);
+        let t187 = F64s::lt(wf_sec_torque_active, wf_isometric_torque);
+        let wf_cc_velocity = Mask::select(
+            ph[4].active,
+            Mask::select(t187, t177, Mask::select(t186, -(t178 * t181), -(t178 * t185))),
+            y[5],
+        );
+        let wf_sec_torque = Mask::select(
+            ph[4].active,
+            wf_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
+        let t188 = y[2] + d.c51;
+        let t189 = (-(t188 * d.wf_k2pec)).exp();
+        let wf_pec_torque = d.wf_k1pec * (-1.0 + t189) - p.wf_pesl_nm_per_rad * t188;
+        let wf_torque = wf_sec_torque + wf_pec_torque;
+        let t190 = ((ph[5].t0_s + t56) / ph[5].tau_s).exp();
+        let we_activation = Mask::select(
+            ph[5].active,
+            ph[5].base + ph[5].amp * t190,
+            F64s::<L>::splat(0.0),
+        );
+        let we_sec_stretch = y[2] + y[11];
+        let t191 = we_activation * d.we_k1sec;
+        let t192 = (we_sec_stretch * d.we_k2sec).exp();
+        let t193 = -1.0 + Mask::select(ph[5].active, t192, F64s::<L>::splat(1.0));
+        let we_sec_torque_active = t191 * t193;
+        let t194 = p.wrist_flexion_sign * (d.c51 - y[11]) + d.c59;
+        let t195 = t194 / p.we_mxsh_rad;
+        let t196 = (-t195.powi(2)).exp();
+        let t197 = Mask::select(ph[5].active, t196, F64s::<L>::splat(0.0))
+            + p.we_mxsl_per_rad * t194;
+        let t198 = p.we_mmax_nm * (we_activation * t197);
+        let t199 = F64s::lt(t198, F64s::<L>::splat(d.c60));
+        let we_isometric_torque = Mask::select(t199, F64s::<L>::splat(d.c60), t198);
+        let we_bh = p.we_mvsh
+            * (p.we_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
+        let t200 = F64s::lt(we_sec_torque_active, F64s::<L>::splat(0.0));
+        let t201 = Mask::select(t200, F64s::<L>::splat(0.0), we_sec_torque_active);
+        let t202 = we_isometric_torque - t201;
+        let t203 = t201 + p.we_mvsh * we_isometric_torque;
+        let t204 = we_bh * t202 / t203;
+        let t205 = p.mvshl * we_bh;
+        let t206 = we_sec_torque_active - we_isometric_torque;
+        let we_lengthening_pole = d.c22 * (we_isometric_torque * d.c61);
+        let t207 = we_lengthening_pole - t206;
+        let t208 = t206 / t207;
+        let t209 = p.lengthening_pole_fraction * we_lengthening_pole;
+        let t210 = d.c24 * we_lengthening_pole;
+        let t211 = (t206 - t209) / t210;
+        let t212 = d.c23 + t211;
+        let t213 = F64s::lt(t206, t209);
+        let t214 = F64s::lt(we_sec_torque_active, we_isometric_torque);
+        let we_cc_velocity = Mask::select(
+            ph[5].active,
+            Mask::select(t214, t204, Mask::select(t213, -(t205 * t208), -(t205 * t212))),
+            -y[5],
+        );
+        let we_sec_torque = Mask::select(
+            ph[5].active,
+            we_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
+        let t215 = (t188 * d.we_k2pec).exp();
+        let we_pec_torque = d.we_k1pec * (-1.0 + t215) + p.we_pesl_nm_per_rad * t188;
+        let we_torque = we_sec_torque + we_pec_torque;
+        let shoulder_muscle_torque = se_torque - sf_torque;
+        let elbow_muscle_torque = ee_torque - ef_torque;
+        let wrist_muscle_torque = wf_torque - we_torque;
+        let t216 = shoulder_muscle_torque - p.shoulder_viscosity_nm_s_per_rad * y[3]
+            - (t25 * t43
+                + (t23 * t42 + (t26 * t41 + (t19 * t38 + t24 * t40) - t25 * t36)))
+            - (-(d.c12 * t29) - d.c10 * (p.upper_arm_cm_from_proximal_m * s10)
+                - d.c11 * t29 + t49 + t52 + t53);
+        let t217 = 1.0 / mass_00;
+        let t218 = mass_01 * t217;
+        let t219 = mass_02 * t217;
+        let t220 = mass_11 - mass_00 * t218.powi(2);
+        let t221 = 1.0 / t220;
+        let t222 = t221 * (mass_12 - mass_00 * (t218 * t219));
+        let t223 = 1.0 / (d.mass_22 - mass_00 * t219.powi(2) - t220 * t222.powi(2));
+        let t224 = elbow_muscle_torque - p.elbow_viscosity_nm_s_per_rad * y[4]
+            - (t23 * t43
+                + (t44 + (t19 * t40 + (t5 * s4 + (t6 * s4 + (-2.0 * t30 - t20 * t26))))))
+            - (t49 + t52 + t53) - t216 * t218;
+        let wrist_acceleration = t223
+            * (t51
+                + (wrist_muscle_torque - p.wrist_viscosity_nm_s_per_rad * y[5]
+                    - (t23 * t41 + (t44 + (t9 * s8 - t30)) - t19 * t36)) - t216 * t219
+                - t222 * t224);
+        let elbow_acceleration = t221 * t224 - t222 * wrist_acceleration;
+        let shoulder_acceleration = t216 * t217 - t218 * elbow_acceleration
+            - t219 * wrist_acceleration;
+        let t225 = d.se_k2sec * t59;
+        let t226 = t58 * Mask::select(ph[0].active, -t225, F64s::<L>::splat(0.0));
+        let t227 = t85
+            * Mask::select(ph[1].active, d.sf_k2sec * t86, F64s::<L>::splat(0.0));
+        let t228 = Mask::select(ph[1].active, t227, F64s::<L>::splat(0.0));
+        let t229 = -(d.c12 * (p.forearm_length_m * t48));
+        let t230 = d.c12 * (p.hand_cm_from_proximal_m * (t50 + s8 * (-t45 - t46)));
+        let t231 = -t230;
+        let t232 = -(d.c11 * (p.forearm_cm_from_proximal_m * t48));
+        let t233 = Mask::select(ph[0].active, t226, F64s::<L>::splat(0.0))
+            + (-(d.se_k1pec * (d.se_k2pec * t83)) + d.c64)
+            - (t228 + (p.sf_pesl_nm_per_rad + d.sf_k1pec * (d.sf_k2pec * t109)))
+            - (-(t11 * d.c12) - p.upper_arm_cm_from_proximal_m * c10 * d.c10
+                - t11 * d.c11 + t232 + t231 + t229);
+        let t234 = -(t231 + t232 + t229);
+        let t235 = t234 - t218 * t233;
+        let t236 = t223 * (t230 - t219 * t233 - t222 * t235);
+        let t237 = t221 * t235 - t222 * t236;
+        let t238 = Mask::select(t67, F64s::<L>::splat(0.0), t226);
+        let t239 = Mask::select(t94, F64s::<L>::splat(0.0), t227);
+        let t240 = -t35;
+        let t241 = -(t25 * t35);
+        let t242 = -2.0 * t35;
+        let t243 = t23 * t35;
+        let t244 = -t16 - t15 + t240;
+        let t245 = d.ee_k2sec * t112;
+        let t246 = t111 * Mask::select(ph[2].active, -t245, F64s::<L>::splat(0.0));
+        let t247 = t138
+            * Mask::select(ph[3].active, d.ef_k2sec * t139, F64s::<L>::splat(0.0));
+        let t248 = Mask::select(ph[3].active, t247, F64s::<L>::splat(0.0));
+        let t249 = -t243;
+        let t250 = t19 * t35;
+        let t251 = -t250;
+        let t252 = d.c6 * (-t31 - t32);
+        let t253 = 2.0 * t252;
+        let t254 = t27 + t252;
+        let t255 = t234
+            - (-2.0 * t243
+                + (t19 * (t242 + (-2.0 * t16 + -2.0 * t15)) + t24 * t244 - t26 * t35
+                    + t241) + t241)
+            - (wrist_acceleration * t252
+                + (shoulder_acceleration * (t28 + t253) + elbow_acceleration * t254));
+        let t256 = Mask::select(ph[2].active, t246, F64s::<L>::splat(0.0))
+            + (-(d.ee_k1pec * (d.ee_k2pec * t136)) + d.c65)
+            - (t248 + (p.ef_pesl_nm_per_rad + d.ef_k1pec * (d.ef_k2pec * t162)))
+            - (t54 + (t19 * t244 + (c4 * t5 + c4 * t6)) + t249) + t234
+            - shoulder_acceleration * t254 - t218 * t255;
+        let t257 = t223
+            * (t230 - (t54 + t249 + t251) - shoulder_acceleration * t252 - t219 * t255
+                - t222 * t256);
+        let t258 = t221 * t256 - t222 * t257;
+        let t259 = Mask::select(t120, F64s::<L>::splat(0.0), t246);
+        let t260 = Mask::select(t147, F64s::<L>::splat(0.0), t247);
+        let t261 = -2.0 * t13;
+        let t262 = t261 + t240;
+        let t263 = t240 - t13;
+        let t264 = t13 * t25;
+        let t265 = d.wf_k2sec * t165;
+        let t266 = t164 * Mask::select(ph[4].active, -t265, F64s::<L>::splat(0.0));
+        let t267 = t191
+            * Mask::select(ph[5].active, d.we_k2sec * t192, F64s::<L>::splat(0.0));
+        let t268 = Mask::select(ph[5].active, t267, F64s::<L>::splat(0.0));
+        let t269 = t22 + t252;
+        let t270 = t252 + t21;
+        let t271 = t55
+            - (t25 * t262
+                + (t23 * (t242 + t261)
+                    + (t26 * t263 + (-2.0 * t250 - t24 * t35) + t241)))
+            - (wrist_acceleration * t270
+                + (shoulder_acceleration * (t22 + t253) + elbow_acceleration * t269));
+        let t272 = t20 * elbow_acceleration;
+        let t273 = t55 - (t23 * t262 + (t54 + (-2.0 * t264 - t13 * t26 + t251)))
+            - (shoulder_acceleration * t269 + -2.0 * t272 - t20 * wrist_acceleration)
+            - t218 * t271;
+        let t274 = t223
+            * (t55
+                + (Mask::select(ph[4].active, t266, F64s::<L>::splat(0.0))
+                    + (-(d.wf_k1pec * (d.wf_k2pec * t189)) + d.c66)
+                    - (t268 + (p.we_pesl_nm_per_rad + d.we_k1pec * (d.we_k2pec * t215)))
+                    - (t23 * t263 + (t54 + (c8 * t9 - t264)) + t251))
+                - (shoulder_acceleration * t270 - t272) - t219 * t271 - t222 * t273);
+        let t275 = t221 * t273 - t222 * t274;
+        let t276 = Mask::select(t173, F64s::<L>::splat(0.0), t266);
+        let t277 = Mask::select(t200, F64s::<L>::splat(0.0), t267);
+        let t278 = d.c67 - (y[5] * t42 + y[4] * t38);
+        let t279 = y[5] * t43;
+        let t280 = d.c6 * (y[3] + t2) * t33;
+        let t281 = y[4] * t40;
+        let t282 = -(y[4] * t36);
+        let t283 = y[5] * t41;
+        let t284 = s8 * (d.c8 * (t1 + t2));
+        let t285 = -(t279 + (t280 + (t281 + (s4 * (d.c2 * t12) + s4 * (d.c5 * t12)))))
+            - t218 * t278;
+        let t286 = t223 * (-(t283 + (t280 + t284) + t282) - t219 * t278 - t222 * t285);
+        let t287 = t221 * t285 - t222 * t286;
+        let t288 = t279 + (y[3] * t38 + 2.0 * t281 - y[5] * t36);
+        let t289 = y[3] * d.c6 * t33;
+        let t290 = y[5] * t20;
+        let t291 = -2.0 * t290;
+        let t292 = d.c68
+            - (t289 + (y[3] * t40 + (s4 * (y[3] * d.c2) + (s4 * (y[3] * d.c5) + t291))))
+            + t218 * t288;
+        let t293 = t223
+            * (t219 * t288 - (t289 + (t284 - t290) - y[3] * t36) - t222 * t292);
+        let t294 = t221 * t292 - t222 * t293;
+        let t295 = y[4] * t43 + (y[3] * t42 + (2.0 * t283 + t282));
+        let t296 = y[4] * t20;
+        let t297 = t218 * t295 - (y[3] * t43 + (t289 + (t291 + -2.0 * t296)));
+        let t298 = t223
+            * (d.c69 - (y[3] * t41 + (t289 + (s8 * (t1 * d.c8) - t296))) + t219 * t295
+                - t222 * t297);
+        let t299 = t221 * t297 - t222 * t298;
+        let t300 = t58 * Mask::select(ph[0].active, t225, F64s::<L>::splat(0.0));
+        let t301 = Mask::select(ph[0].active, t300, F64s::<L>::splat(0.0));
+        let t302 = t218 * t301;
+        let t303 = t223 * (t222 * t302 - t219 * t301);
+        let t304 = -(t221 * t302) - t222 * t303;
+        let t305 = Mask::select(
+            t66,
+            F64s::<L>::splat(0.0),
+            p.se_mmax_nm
+                * (se_activation
+                    * (Mask::select(
+                        ph[0].active,
+                        -2.0 * (t63 * (t62 * d.c70)),
+                        F64s::<L>::splat(0.0),
+                    ) + d.c71)),
+        );
+        let t306 = p.se_mvsh * (p.se_mvvm_rad_s * (p.mver * (t305 / p.se_mmax_nm)));
+        let t307 = Mask::select(t67, F64s::<L>::splat(0.0), t300);
+        let t308 = p.mvshl * t306;
+        let t309 = t300 - t305;
+        let t310 = d.c22 * (d.c21 * t305);
+        let t311 = t218 * t228;
+        let t312 = t223 * (t219 * t228 - t222 * t311);
+        let t313 = t221 * t311 - t222 * t312;
+        let t314 = Mask::select(
+            t93,
+            F64s::<L>::splat(0.0),
+            p.sf_mmax_nm
+                * (sf_activation
+                    * (Mask::select(
+                        ph[1].active,
+                        -2.0 * (t90 * (t89 * d.c72)),
+                        F64s::<L>::splat(0.0),
+                    ) + d.c73)),
+        );
+        let t315 = p.sf_mvsh * (p.sf_mvvm_rad_s * (p.mver * (t314 / p.sf_mmax_nm)));
+        let t316 = p.mvshl * t315;
+        let t317 = t227 - t314;
+        let t318 = d.c22 * (d.c31 * t314);
+        let t319 = t111 * Mask::select(ph[2].active, t245, F64s::<L>::splat(0.0));
+        let t320 = Mask::select(ph[2].active, t319, F64s::<L>::splat(0.0));
+        let t321 = t223 * (t222 * t320);
+        let t322 = t221 * t320 + t222 * t321;
+        let t323 = Mask::select(
+            t119,
+            F64s::<L>::splat(0.0),
+            p.ee_mmax_nm
+                * (ee_activation
+                    * (Mask::select(
+                        ph[2].active,
+                        -2.0 * (t116 * (t115 * d.c74)),
+                        F64s::<L>::splat(0.0),
+                    ) + d.c75)),
+        );
+        let t324 = p.ee_mvsh * (p.ee_mvvm_rad_s * (p.mver * (t323 / p.ee_mmax_nm)));
+        let t325 = Mask::select(t120, F64s::<L>::splat(0.0), t319);
+        let t326 = p.mvshl * t324;
+        let t327 = t319 - t323;
+        let t328 = d.c22 * (d.c39 * t323);
+        let t329 = t223 * (t222 * t248);
+        let t330 = -(t221 * t248) - t222 * t329;
+        let t331 = Mask::select(
+            t146,
+            F64s::<L>::splat(0.0),
+            p.ef_mmax_nm
+                * (ef_activation
+                    * (Mask::select(
+                        ph[3].active,
+                        -2.0 * (t143 * (t142 * d.c76)),
+                        F64s::<L>::splat(0.0),
+                    ) + d.c77)),
+        );
+        let t332 = p.ef_mvsh * (p.ef_mvvm_rad_s * (p.mver * (t331 / p.ef_mmax_nm)));
+        let t333 = p.mvshl * t332;
+        let t334 = t247 - t331;
+        let t335 = d.c22 * (d.c46 * t331);
+        let t336 = t164 * Mask::select(ph[4].active, t265, F64s::<L>::splat(0.0));
+        let t337 = t223 * Mask::select(ph[4].active, t336, F64s::<L>::splat(0.0));
+        let t338 = t222 * t337;
+        let t339 = Mask::select(
+            t172,
+            F64s::<L>::splat(0.0),
+            p.wf_mmax_nm
+                * (wf_activation
+                    * (Mask::select(
+                        ph[4].active,
+                        -2.0 * (t169 * (t168 * d.c78)),
+                        F64s::<L>::splat(0.0),
+                    ) + d.c79)),
+        );
+        let t340 = p.wf_mvsh * (p.wf_mvvm_rad_s * (p.mver * (t339 / p.wf_mmax_nm)));
+        let t341 = Mask::select(t173, F64s::<L>::splat(0.0), t336);
+        let t342 = p.mvshl * t340;
+        let t343 = t336 - t339;
+        let t344 = d.c22 * (d.c54 * t339);
+        let t345 = t223 * t268;
+        let t346 = t222 * t345;
+        let t347 = Mask::select(
+            t199,
+            F64s::<L>::splat(0.0),
+            p.we_mmax_nm
+                * (we_activation
+                    * (Mask::select(
+                        ph[5].active,
+                        -2.0 * (t196 * (t195 * d.c80)),
+                        F64s::<L>::splat(0.0),
+                    ) + d.c81)),
+        );
+        let t348 = p.we_mvsh * (p.we_mvvm_rad_s * (p.mver * (t347 / p.we_mmax_nm)));
+        let t349 = p.mvshl * t348;
+        let t350 = t267 - t347;
+        let t351 = d.c22 * (d.c61 * t347);
+        let t352 = Mask::select(
+            ph[0].active,
+            ph[0].amp * (t57 * (-1.0 / ph[0].tau_s)),
+            F64s::<L>::splat(0.0),
+        );
+        let t353 = t60 * (d.se_k1sec * t352);
+        let t354 = Mask::select(
+            ph[1].active,
+            ph[1].amp * (t84 * (-1.0 / ph[1].tau_s)),
+            F64s::<L>::splat(0.0),
+        );
+        let t355 = t87 * (d.sf_k1sec * t354);
+        let t356 = Mask::select(ph[0].active, t353, F64s::<L>::splat(0.0))
+            - Mask::select(ph[1].active, t355, F64s::<L>::splat(0.0));
+        let t357 = Mask::select(
+            ph[2].active,
+            ph[2].amp * (t110 * (-1.0 / ph[2].tau_s)),
+            F64s::<L>::splat(0.0),
+        );
+        let t358 = t113 * (d.ee_k1sec * t357);
+        let t359 = Mask::select(
+            ph[3].active,
+            ph[3].amp * (t137 * (-1.0 / ph[3].tau_s)),
+            F64s::<L>::splat(0.0),
+        );
+        let t360 = t140 * (d.ef_k1sec * t359);
+        let t361 = Mask::select(
+            ph[4].active,
+            ph[4].amp * (t163 * (-1.0 / ph[4].tau_s)),
+            F64s::<L>::splat(0.0),
+        );
+        let t362 = t166 * (d.wf_k1sec * t361);
+        let t363 = Mask::select(
+            ph[5].active,
+            ph[5].amp * (t190 * (-1.0 / ph[5].tau_s)),
+            F64s::<L>::splat(0.0),
+        );
+        let t364 = t193 * (d.we_k1sec * t363);
+        let t365 = Mask::select(ph[2].active, t358, F64s::<L>::splat(0.0))
+            - Mask::select(ph[3].active, t360, F64s::<L>::splat(0.0)) - t218 * t356;
+        let t366 = t223
+            * (Mask::select(ph[4].active, t362, F64s::<L>::splat(0.0))
+                - Mask::select(ph[5].active, t364, F64s::<L>::splat(0.0)) - t219 * t356
+                - t222 * t365);
+        let t367 = t221 * t365 - t222 * t366;
+        let t368 = Mask::select(t66, F64s::<L>::splat(0.0), p.se_mmax_nm * (t64 * t352));
+        let t369 = p.se_mvsh * (p.se_mvvm_rad_s * (p.mver * (t368 / p.se_mmax_nm)));
+        let t370 = Mask::select(t67, F64s::<L>::splat(0.0), t353);
+        let t371 = p.mvshl * t369;
+        let t372 = t353 - t368;
+        let t373 = d.c22 * (d.c21 * t368);
+        let t374 = Mask::select(t93, F64s::<L>::splat(0.0), p.sf_mmax_nm * (t91 * t354));
+        let t375 = p.sf_mvsh * (p.sf_mvvm_rad_s * (p.mver * (t374 / p.sf_mmax_nm)));
+        let t376 = Mask::select(t94, F64s::<L>::splat(0.0), t355);
+        let t377 = p.mvshl * t375;
+        let t378 = t355 - t374;
+        let t379 = d.c22 * (d.c31 * t374);
+        let t380 = Mask::select(
+            t119,
+            F64s::<L>::splat(0.0),
+            p.ee_mmax_nm * (t117 * t357),
+        );
+        let t381 = p.ee_mvsh * (p.ee_mvvm_rad_s * (p.mver * (t380 / p.ee_mmax_nm)));
+        let t382 = Mask::select(t120, F64s::<L>::splat(0.0), t358);
+        let t383 = p.mvshl * t381;
+        let t384 = t358 - t380;
+        let t385 = d.c22 * (d.c39 * t380);
+        let t386 = Mask::select(
+            t146,
+            F64s::<L>::splat(0.0),
+            p.ef_mmax_nm * (t144 * t359),
+        );
+        let t387 = p.ef_mvsh * (p.ef_mvvm_rad_s * (p.mver * (t386 / p.ef_mmax_nm)));
+        let t388 = Mask::select(t147, F64s::<L>::splat(0.0), t360);
+        let t389 = p.mvshl * t387;
+        let t390 = t360 - t386;
+        let t391 = d.c22 * (d.c46 * t386);
+        let t392 = Mask::select(
+            t172,
+            F64s::<L>::splat(0.0),
+            p.wf_mmax_nm * (t170 * t361),
+        );
+        let t393 = p.wf_mvsh * (p.wf_mvvm_rad_s * (p.mver * (t392 / p.wf_mmax_nm)));
+        let t394 = Mask::select(t173, F64s::<L>::splat(0.0), t362);
+        let t395 = p.mvshl * t393;
+        let t396 = t362 - t392;
+        let t397 = d.c22 * (d.c54 * t392);
+        let t398 = Mask::select(
+            t199,
+            F64s::<L>::splat(0.0),
+            p.we_mmax_nm * (t197 * t363),
+        );
+        let t399 = p.we_mvsh * (p.we_mvvm_rad_s * (p.mver * (t398 / p.we_mmax_nm)));
+        let t400 = Mask::select(t200, F64s::<L>::splat(0.0), t364);
+        let t401 = p.mvshl * t399;
+        let t402 = t364 - t398;
+        let t403 = d.c22 * (d.c61 * t398);
+        dy[0] = y[3];
+        dy[1] = y[4];
+        dy[2] = y[5];
+        dy[3] = shoulder_acceleration;
+        dy[4] = elbow_acceleration;
+        dy[5] = wrist_acceleration;
+        dy[6] = se_cc_velocity;
+        dy[7] = sf_cc_velocity;
+        dy[8] = ee_cc_velocity;
+        dy[9] = ef_cc_velocity;
+        dy[10] = wf_cc_velocity;
+        dy[11] = we_cc_velocity;
+        jac[3] = t217 * t233 - t218 * t237 - t219 * t236;
+        jac[4] = t237;
+        jac[5] = t236;
+        jac[6] = Mask::select(
+            ph[0].active,
+            Mask::select(
+                t81,
+                -(se_bh * t238) / t70 - t71 * (t238 / t70),
+                Mask::select(
+                    t80,
+                    -(t72 * (t226 / t74 - t75 * (-t226 / t74))),
+                    -(t72 * (t226 / t77)),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[7] = Mask::select(
+            ph[1].active,
+            Mask::select(
+                t108,
+                -(sf_bh * t239) / t97 - t98 * (t239 / t97),
+                Mask::select(
+                    t107,
+                    -(t99 * (t227 / t101 - t102 * (-t227 / t101))),
+                    -(t99 * (t227 / t104)),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[15] = t217 * t255 - t218 * t258 - t219 * t257;
+        jac[16] = t258;
+        jac[17] = t257;
+        jac[20] = Mask::select(
+            ph[2].active,
+            Mask::select(
+                t134,
+                -(ee_bh * t259) / t123 - t124 * (t259 / t123),
+                Mask::select(
+                    t133,
+                    -(t125 * (t246 / t127 - t128 * (-t246 / t127))),
+                    -(t125 * (t246 / t130)),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[21] = Mask::select(
+            ph[3].active,
+            Mask::select(
+                t161,
+                -(ef_bh * t260) / t150 - t151 * (t260 / t150),
+                Mask::select(
+                    t160,
+                    -(t152 * (t247 / t154 - t155 * (-t247 / t154))),
+                    -(t152 * (t247 / t157)),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[27] = t217 * t271 - t218 * t275 - t219 * t274;
+        jac[28] = t275;
+        jac[29] = t274;
+        jac[34] = Mask::select(
+            ph[4].active,
+            Mask::select(
+                t187,
+                -(wf_bh * t276) / t176 - t177 * (t276 / t176),
+                Mask::select(
+                    t186,
+                    -(t178 * (t266 / t180 - t181 * (-t266 / t180))),
+                    -(t178 * (t266 / t183)),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[35] = Mask::select(
+            ph[5].active,
+            Mask::select(
+                t214,
+                -(we_bh * t277) / t203 - t204 * (t277 / t203),
+                Mask::select(
+                    t213,
+                    -(t205 * (t267 / t207 - t208 * (-t267 / t207))),
+                    -(t205 * (t267 / t210)),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[36] = F64s::<L>::splat(1.0);
+        jac[39] = t217 * t278 - t218 * t287 - t219 * t286;
+        jac[40] = t287;
+        jac[41] = t286;
+        jac[42] = Mask::select(
+            ph[0].active,
+            F64s::<L>::splat(0.0),
+            F64s::<L>::splat(1.0),
+        );
+        jac[43] = Mask::select(
+            ph[1].active,
+            F64s::<L>::splat(0.0),
+            F64s::<L>::splat(-1.0),
+        );
+        jac[49] = F64s::<L>::splat(1.0);
+        jac[51] = -(t217 * t288) - t218 * t294 - t219 * t293;
+        jac[52] = t294;
+        jac[53] = t293;
+        jac[56] = Mask::select(
+            ph[2].active,
+            F64s::<L>::splat(0.0),
+            F64s::<L>::splat(1.0),
+        );
+        jac[57] = Mask::select(
+            ph[3].active,
+            F64s::<L>::splat(0.0),
+            F64s::<L>::splat(-1.0),
+        );
+        jac[62] = F64s::<L>::splat(1.0);
+        jac[63] = -(t217 * t295) - t218 * t299 - t219 * t298;
+        jac[64] = t299;
+        jac[65] = t298;
+        jac[70] = Mask::select(
+            ph[4].active,
+            F64s::<L>::splat(0.0),
+            F64s::<L>::splat(1.0),
+        );
+        jac[71] = Mask::select(
+            ph[5].active,
+            F64s::<L>::splat(0.0),
+            F64s::<L>::splat(-1.0),
+        );
+        jac[75] = t217 * t301 - t218 * t304 - t219 * t303;
+        jac[76] = t304;
+        jac[77] = t303;
+        jac[78] = Mask::select(
+            ph[0].active,
+            Mask::select(
+                t81,
+                (t69 * t306 + se_bh * (t305 - t307)) / t70
+                    - t71 * ((t307 + p.se_mvsh * t305) / t70),
+                Mask::select(
+                    t80,
+                    -(t75 * t308 + t72 * (t309 / t74 - t75 * ((t310 - t309) / t74))),
+                    -(t79 * t308
+                        + t72
+                            * ((t309 - p.lengthening_pole_fraction * t310) / t77
+                                - t78 * (d.c24 * t310 / t77))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[87] = -(t217 * t228) - t218 * t313 - t219 * t312;
+        jac[88] = t313;
+        jac[89] = t312;
+        jac[91] = Mask::select(
+            ph[1].active,
+            Mask::select(
+                t108,
+                (t96 * t315 + sf_bh * (t314 - t239)) / t97
+                    - t98 * ((t239 + p.sf_mvsh * t314) / t97),
+                Mask::select(
+                    t107,
+                    -(t102 * t316 + t99 * (t317 / t101 - t102 * ((t318 - t317) / t101))),
+                    -(t106 * t316
+                        + t99
+                            * ((t317 - p.lengthening_pole_fraction * t318) / t104
+                                - t105 * (d.c24 * t318 / t104))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[99] = t219 * t321 - t218 * t322;
+        jac[100] = t322;
+        jac[101] = -t321;
+        jac[104] = Mask::select(
+            ph[2].active,
+            Mask::select(
+                t134,
+                (t122 * t324 + ee_bh * (t323 - t325)) / t123
+                    - t124 * ((t325 + p.ee_mvsh * t323) / t123),
+                Mask::select(
+                    t133,
+                    -(t128 * t326
+                        + t125 * (t327 / t127 - t128 * ((t328 - t327) / t127))),
+                    -(t132 * t326
+                        + t125
+                            * ((t327 - p.lengthening_pole_fraction * t328) / t130
+                                - t131 * (d.c24 * t328 / t130))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[111] = -(t218 * t330) - t219 * t329;
+        jac[112] = t330;
+        jac[113] = t329;
+        jac[117] = Mask::select(
+            ph[3].active,
+            Mask::select(
+                t161,
+                (t149 * t332 + ef_bh * (t331 - t260)) / t150
+                    - t151 * ((t260 + p.ef_mvsh * t331) / t150),
+                Mask::select(
+                    t160,
+                    -(t155 * t333
+                        + t152 * (t334 / t154 - t155 * ((t335 - t334) / t154))),
+                    -(t159 * t333
+                        + t152
+                            * ((t334 - p.lengthening_pole_fraction * t335) / t157
+                                - t158 * (d.c24 * t335 / t157))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[123] = t218 * t338 - t219 * t337;
+        jac[124] = -t338;
+        jac[125] = t337;
+        jac[130] = Mask::select(
+            ph[4].active,
+            Mask::select(
+                t187,
+                (t175 * t340 + wf_bh * (t339 - t341)) / t176
+                    - t177 * ((t341 + p.wf_mvsh * t339) / t176),
+                Mask::select(
+                    t186,
+                    -(t181 * t342
+                        + t178 * (t343 / t180 - t181 * ((t344 - t343) / t180))),
+                    -(t185 * t342
+                        + t178
+                            * ((t343 - p.lengthening_pole_fraction * t344) / t183
+                                - t184 * (d.c24 * t344 / t183))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        jac[135] = t219 * t345 - t218 * t346;
+        jac[136] = t346;
+        jac[137] = -t345;
+        jac[143] = Mask::select(
+            ph[5].active,
+            Mask::select(
+                t214,
+                (t202 * t348 + we_bh * (t347 - t277)) / t203
+                    - t204 * ((t277 + p.we_mvsh * t347) / t203),
+                Mask::select(
+                    t213,
+                    -(t208 * t349
+                        + t205 * (t350 / t207 - t208 * ((t351 - t350) / t207))),
+                    -(t212 * t349
+                        + t205
+                            * ((t350 - p.lengthening_pole_fraction * t351) / t210
+                                - t211 * (d.c24 * t351 / t210))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        dfdt[3] = t217 * t356 - t218 * t367 - t219 * t366;
+        dfdt[4] = t367;
+        dfdt[5] = t366;
+        dfdt[6] = Mask::select(
+            ph[0].active,
+            Mask::select(
+                t81,
+                (t69 * t369 + se_bh * (t368 - t370)) / t70
+                    - t71 * ((t370 + p.se_mvsh * t368) / t70),
+                Mask::select(
+                    t80,
+                    -(t75 * t371 + t72 * (t372 / t74 - t75 * ((t373 - t372) / t74))),
+                    -(t79 * t371
+                        + t72
+                            * ((t372 - p.lengthening_pole_fraction * t373) / t77
+                                - t78 * (d.c24 * t373 / t77))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        dfdt[7] = Mask::select(
+            ph[1].active,
+            Mask::select(
+                t108,
+                (t96 * t375 + sf_bh * (t374 - t376)) / t97
+                    - t98 * ((t376 + p.sf_mvsh * t374) / t97),
+                Mask::select(
+                    t107,
+                    -(t102 * t377 + t99 * (t378 / t101 - t102 * ((t379 - t378) / t101))),
+                    -(t106 * t377
+                        + t99
+                            * ((t378 - p.lengthening_pole_fraction * t379) / t104
+                                - t105 * (d.c24 * t379 / t104))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        dfdt[8] = Mask::select(
+            ph[2].active,
+            Mask::select(
+                t134,
+                (t122 * t381 + ee_bh * (t380 - t382)) / t123
+                    - t124 * ((t382 + p.ee_mvsh * t380) / t123),
+                Mask::select(
+                    t133,
+                    -(t128 * t383
+                        + t125 * (t384 / t127 - t128 * ((t385 - t384) / t127))),
+                    -(t132 * t383
+                        + t125
+                            * ((t384 - p.lengthening_pole_fraction * t385) / t130
+                                - t131 * (d.c24 * t385 / t130))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        dfdt[9] = Mask::select(
+            ph[3].active,
+            Mask::select(
+                t161,
+                (t149 * t387 + ef_bh * (t386 - t388)) / t150
+                    - t151 * ((t388 + p.ef_mvsh * t386) / t150),
+                Mask::select(
+                    t160,
+                    -(t155 * t389
+                        + t152 * (t390 / t154 - t155 * ((t391 - t390) / t154))),
+                    -(t159 * t389
+                        + t152
+                            * ((t390 - p.lengthening_pole_fraction * t391) / t157
+                                - t158 * (d.c24 * t391 / t157))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        dfdt[10] = Mask::select(
+            ph[4].active,
+            Mask::select(
+                t187,
+                (t175 * t393 + wf_bh * (t392 - t394)) / t176
+                    - t177 * ((t394 + p.wf_mvsh * t392) / t176),
+                Mask::select(
+                    t186,
+                    -(t181 * t395
+                        + t178 * (t396 / t180 - t181 * ((t397 - t396) / t180))),
+                    -(t185 * t395
+                        + t178
+                            * ((t396 - p.lengthening_pole_fraction * t397) / t183
+                                - t184 * (d.c24 * t397 / t183))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+        dfdt[11] = Mask::select(
+            ph[5].active,
+            Mask::select(
+                t214,
+                (t202 * t399 + we_bh * (t398 - t400)) / t203
+                    - t204 * ((t400 + p.we_mvsh * t398) / t203),
+                Mask::select(
+                    t213,
+                    -(t208 * t401
+                        + t205 * (t402 / t207 - t208 * ((t403 - t402) / t207))),
+                    -(t212 * t401
+                        + t205
+                            * ((t402 - p.lengthening_pole_fraction * t403) / t210
+                                - t211 * (d.c24 * t403 / t210))),
+                ),
+            ),
+            F64s::<L>::splat(0.0),
+        );
+    }
+    /// Muscle and joint quantities at (t, y).
+    pub fn outputs(
+        &self,
+        t: f64,
+        y: &[f64; DIM],
+        ph: &[MusclePhase; N_MUSCLES],
+    ) -> Outputs {
+        let (p, d) = (&self.p, &self.d);
+        let t1 = y[3] + y[4];
+        let t2 = y[5] + t1;
+        let t3 = y[3] * t1;
+        let (s4, c4) = lanes::sin_cos(y[1]);
+        let (s5, c5) = lanes::sin_cos(y[2]);
+        let (s6, c6) = lanes::sin_cos(y[0]);
+        let t7 = d.c8 * c5;
+        let t8 = 2.0 * t7;
+        let t9 = c4 * d.c5;
+        let t10 = d.c2 * c4;
+        let mass_11 = t8 + d.c14;
+        let mass_12 = t7 + d.mass_22;
+        let t11 = d.c2 * s4;
+        let t12 = d.c5 * s4;
+        let t13 = y[3] * y[4];
+        let t14 = d.c8 * s5;
+        let t15 = -2.0 * t14;
+        let t16 = y[3] * y[5];
+        let t17 = y[4] * y[5];
+        let t18 = y[5] * y[5];
+        let t19 = p.upper_arm_length_m * s6;
+        let t20 = t14 * t17;
+        let t21 = c5 * s4 + c4 * s5;
+        let t22 = d.c6 * (c4 * c5 - s5 * s4);
+        let mass_00 = 2.0 * t22 + (2.0 * t10 + (2.0 * t9 + (t8 + d.c13)));
+        let mass_01 = t22 + (t10 + (t9 + mass_11));
+        let mass_02 = mass_12 + t22;
+        let t23 = d.c6 * t21;
+        let t24 = -2.0 * t23;
+        let t25 = -t23;
+        let t26 = -t11 - t12 + t25;
+        let t27 = -t14 + t25;
+        let t28 = t15 + t25;
+        let t29 = d.c6 * (y[3] * t2) * t21;
+        let t30 = c4 * s6 + c6 * s4;
+        let t31 = -(d.c11 * (p.forearm_cm_from_proximal_m * t30));
+        let t32 = d.c12
+            * (p.hand_cm_from_proximal_m * (s5 * (c4 * c6 - s4 * s6) + c5 * t30));
+        let t33 = -t32;
+        let t34 = -(d.c12 * (p.forearm_length_m * t30));
+        let t35 = -t;
+        let se_activation = if ph[0].active {
+            ph[0].base + ph[0].amp * lanes::exp((ph[0].t0_s + t35) / ph[0].tau_s)
+        } else {
+            0.0
+        };
+        let se_sec_stretch = y[6] - y[0];
+        let se_sec_torque_active = se_activation * d.se_k1sec
+            * (-1.0
+                + (if ph[0].active {
+                    lanes::exp(se_sec_stretch * d.se_k2sec)
+                } else {
+                    1.0
+                }));
+        let t36 = p.shoulder_flexion_sign * (y[6] + d.c18) + d.c19;
+        let t37 = p.se_mmax_nm
+            * (se_activation
+                * ((if ph[0].active {
+                    lanes::exp(-lanes::powi(t36 / p.se_mxsh_rad, 2))
+                } else {
+                    0.0
+                }) + p.se_mxsl_per_rad * t36));
+        let se_isometric_torque = if t37 < d.c20 { d.c20 } else { t37 };
+        let se_bh = p.se_mvsh
+            * (p.se_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
+        let t38 = if se_sec_torque_active < 0.0 { 0.0 } else { se_sec_torque_active };
+        let t39 = p.mvshl * se_bh;
+        let t40 = se_sec_torque_active - se_isometric_torque;
+        let se_lengthening_pole = d.c22 * (se_isometric_torque * d.c21);
+        let t41 = p.lengthening_pole_fraction * se_lengthening_pole;
+        let se_cc_velocity = if ph[0].active {
+            if se_sec_torque_active < se_isometric_torque {
+                se_bh * (se_isometric_torque - t38)
+                    / (t38 + p.se_mvsh * se_isometric_torque)
+            } else {
+                if t40 < t41 {
+                    -(t39 * (t40 / (se_lengthening_pole - t40)))
+                } else {
+                    -(t39 * (d.c23 + (t40 - t41) / (se_lengthening_pole * d.c24)))
+                }
+            }
+        } else {
+            y[3]
+        };
+        let se_sec_torque = if ph[0].active { se_sec_torque_active } else { 0.0 };
+        let t42 = y[0] + d.c18;
+        let se_pec_torque = d.se_k1pec * (-1.0 + lanes::exp(-(t42 * d.se_k2pec)))
+            - p.se_pesl_nm_per_rad * t42;
+        let se_torque = se_sec_torque + se_pec_torque;
+        let sf_activation = if ph[1].active {
+            ph[1].base + ph[1].amp * lanes::exp((ph[1].t0_s + t35) / ph[1].tau_s)
+        } else {
+            0.0
+        };
+        let sf_sec_stretch = y[0] + y[7];
+        let sf_sec_torque_active = sf_activation * d.sf_k1sec
+            * (-1.0
+                + (if ph[1].active {
+                    lanes::exp(sf_sec_stretch * d.sf_k2sec)
+                } else {
+                    1.0
+                }));
+        let t43 = p.shoulder_flexion_sign * (d.c18 - y[7]) + d.c29;
+        let t44 = p.sf_mmax_nm
+            * (sf_activation
+                * ((if ph[1].active {
+                    lanes::exp(-lanes::powi(t43 / p.sf_mxsh_rad, 2))
+                } else {
+                    0.0
+                }) + p.sf_mxsl_per_rad * t43));
+        let sf_isometric_torque = if t44 < d.c30 { d.c30 } else { t44 };
+        let sf_bh = p.sf_mvsh
+            * (p.sf_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
+        let t45 = if sf_sec_torque_active < 0.0 { 0.0 } else { sf_sec_torque_active };
+        let t46 = p.mvshl * sf_bh;
+        let t47 = sf_sec_torque_active - sf_isometric_torque;
+        let sf_lengthening_pole = d.c22 * (sf_isometric_torque * d.c31);
+        let t48 = p.lengthening_pole_fraction * sf_lengthening_pole;
+        let sf_cc_velocity = if ph[1].active {
+            if sf_sec_torque_active < sf_isometric_torque {
+                sf_bh * (sf_isometric_torque - t45)
+                    / (t45 + p.sf_mvsh * sf_isometric_torque)
+            } else {
+                if t47 < t48 {
+                    -(t46 * (t47 / (sf_lengthening_pole - t47)))
+                } else {
+                    -(t46 * (d.c23 + (t47 - t48) / (d.c24 * sf_lengthening_pole)))
+                }
+            }
+        } else {
+            -y[3]
+        };
+        let sf_sec_torque = if ph[1].active { sf_sec_torque_active } else { 0.0 };
+        let sf_pec_torque = d.sf_k1pec * (-1.0 + lanes::exp(t42 * d.sf_k2pec))
+            + p.sf_pesl_nm_per_rad * t42;
+        let sf_torque = sf_sec_torque + sf_pec_torque;
+        let ee_activation = if ph[2].active {
+            ph[2].base + ph[2].amp * lanes::exp((ph[2].t0_s + t35) / ph[2].tau_s)
+        } else {
+            0.0
+        };
+        let ee_sec_stretch = y[8] - y[1];
+        let ee_sec_torque_active = ee_activation * d.ee_k1sec
+            * (-1.0
+                + (if ph[2].active {
+                    lanes::exp(ee_sec_stretch * d.ee_k2sec)
+                } else {
+                    1.0
+                }));
+        let t49 = p.elbow_flexion_sign * (y[8] + d.c36) + d.c37;
+        let t50 = p.ee_mmax_nm
+            * (ee_activation
+                * ((if ph[2].active {
+                    lanes::exp(-lanes::powi(t49 / p.ee_mxsh_rad, 2))
+                } else {
+                    0.0
+                }) + p.ee_mxsl_per_rad * t49));
+        let ee_isometric_torque = if t50 < d.c38 { d.c38 } else { t50 };
+        let ee_bh = p.ee_mvsh
+            * (p.ee_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
+        let t51 = if ee_sec_torque_active < 0.0 { 0.0 } else { ee_sec_torque_active };
+        let t52 = p.mvshl * ee_bh;
+        let t53 = ee_sec_torque_active - ee_isometric_torque;
+        let ee_lengthening_pole = d.c22 * (ee_isometric_torque * d.c39);
+        let t54 = p.lengthening_pole_fraction * ee_lengthening_pole;
+        let ee_cc_velocity = if ph[2].active {
+            if ee_sec_torque_active < ee_isometric_torque {
+                ee_bh * (ee_isometric_torque - t51)
+                    / (t51 + p.ee_mvsh * ee_isometric_torque)
+            } else {
+                if t53 < t54 {
+                    -(t52 * (t53 / (ee_lengthening_pole - t53)))
+                } else {
+                    -(t52 * (d.c23 + (t53 - t54) / (d.c24 * ee_lengthening_pole)))
+                }
+            }
+        } else {
+            y[4]
+        };
+        let ee_sec_torque = if ph[2].active { ee_sec_torque_active } else { 0.0 };
+        let t55 = y[1] + d.c36;
+        let ee_pec_torque = d.ee_k1pec * (-1.0 + lanes::exp(-(t55 * d.ee_k2pec)))
+            - p.ee_pesl_nm_per_rad * t55;
+        let ee_torque = ee_sec_torque + ee_pec_torque;
+        let ef_activation = if ph[3].active {
+            ph[3].base + ph[3].amp * lanes::exp((ph[3].t0_s + t35) / ph[3].tau_s)
+        } else {
+            0.0
+        };
+        let ef_sec_stretch = y[1] + y[9];
+        let ef_sec_torque_active = ef_activation * d.ef_k1sec
+            * (-1.0
+                + (if ph[3].active {
+                    lanes::exp(ef_sec_stretch * d.ef_k2sec)
+                } else {
+                    1.0
+                }));
+        let t56 = p.elbow_flexion_sign * (d.c36 - y[9]) + d.c44;
+        let t57 = p.ef_mmax_nm
+            * (ef_activation
+                * ((if ph[3].active {
+                    lanes::exp(-lanes::powi(t56 / p.ef_mxsh_rad, 2))
+                } else {
+                    0.0
+                }) + p.ef_mxsl_per_rad * t56));
+        let ef_isometric_torque = if t57 < d.c45 { d.c45 } else { t57 };
+        let ef_bh = p.ef_mvsh
+            * (p.ef_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
+        let t58 = if ef_sec_torque_active < 0.0 { 0.0 } else { ef_sec_torque_active };
+        let t59 = p.mvshl * ef_bh;
+        let t60 = ef_sec_torque_active - ef_isometric_torque;
+        let ef_lengthening_pole = d.c22 * (ef_isometric_torque * d.c46);
+        let t61 = p.lengthening_pole_fraction * ef_lengthening_pole;
+        let ef_cc_velocity = if ph[3].active {
+            if ef_sec_torque_active < ef_isometric_torque {
+                ef_bh * (ef_isometric_torque - t58)
+                    / (t58 + p.ef_mvsh * ef_isometric_torque)
+            } else {
+                if t60 < t61 {
+                    -(t59 * (t60 / (ef_lengthening_pole - t60)))
+                } else {
+                    -(t59 * (d.c23 + (t60 - t61) / (d.c24 * ef_lengthening_pole)))
+                }
+            }
+        } else {
+            -y[4]
+        };
+        let ef_sec_torque = if ph[3].active { ef_sec_torque_active } else { 0.0 };
+        let ef_pec_torque = d.ef_k1pec * (-1.0 + lanes::exp(t55 * d.ef_k2pec))
+            + p.ef_pesl_nm_per_rad * t55;
+        let ef_torque = ef_sec_torque + ef_pec_torque;
+        let wf_activation = if ph[4].active {
+            ph[4].base + ph[4].amp * lanes::exp((ph[4].t0_s + t35) / ph[4].tau_s)
+        } else {
+            0.0
+        };
+        let wf_sec_stretch = y[10] - y[2];
+        let wf_sec_torque_active = wf_activation * d.wf_k1sec
+            * (-1.0
+                + (if ph[4].active {
+                    lanes::exp(wf_sec_stretch * d.wf_k2sec)
+                } else {
+                    1.0
+                }));
+        let t62 = p.wrist_flexion_sign * (y[10] + d.c51) + d.c52;
+        let t63 = p.wf_mmax_nm
+            * (wf_activation
+                * ((if ph[4].active {
+                    lanes::exp(-lanes::powi(t62 / p.wf_mxsh_rad, 2))
+                } else {
+                    0.0
+                }) + p.wf_mxsl_per_rad * t62));
+        let wf_isometric_torque = if t63 < d.c53 { d.c53 } else { t63 };
+        let wf_bh = p.wf_mvsh
+            * (p.wf_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
+        let t64 = if wf_sec_torque_active < 0.0 { 0.0 } else { wf_sec_torque_active };
+        let t65 = p.mvshl * wf_bh;
+        let t66 = wf_sec_torque_active - wf_isometric_torque;
+        let wf_lengthening_pole = d.c22 * (wf_isometric_torque * d.c54);
+        let t67 = p.lengthening_pole_fraction * wf_lengthening_pole;
+        let wf_cc_velocity = if ph[4].active {
+            if wf_sec_torque_active < wf_isometric_torque {
+                wf_bh * (wf_isometric_torque - t64)
+                    / (t64 + p.wf_mvsh * wf_isometric_torque)
+            } else {
+                if t66 < t67 {
+                    -(t65 * (t66 / (wf_lengthening_pole - t66)))
+                } else {
+                    -(t65 * (d.c23 + (t66 - t67) / (d.c24 * wf_lengthening_pole)))
+                }
+            }
+        } else {
+            y[5]
+        };
+        let wf_sec_torque = if ph[4].active { wf_sec_torque_active } else { 0.0 };
+        let t68 = y[2] + d.c51;
+        let wf_pec_torque = d.wf_k1pec * (-1.0 + lanes::exp(-(t68 * d.wf_k2pec)))
+            - p.wf_pesl_nm_per_rad * t68;
+        let wf_torque = wf_sec_torque + wf_pec_torque;
+        let we_activation = if ph[5].active {
+            ph[5].base + ph[5].amp * lanes::exp((ph[5].t0_s + t35) / ph[5].tau_s)
+        } else {
+            0.0
+        };
+        let we_sec_stretch = y[2] + y[11];
+        let we_sec_torque_active = we_activation * d.we_k1sec
+            * (-1.0
+                + (if ph[5].active {
+                    lanes::exp(we_sec_stretch * d.we_k2sec)
+                } else {
+                    1.0
+                }));
+        let t69 = p.wrist_flexion_sign * (d.c51 - y[11]) + d.c59;
+        let t70 = p.we_mmax_nm
+            * (we_activation
+                * ((if ph[5].active {
+                    lanes::exp(-lanes::powi(t69 / p.we_mxsh_rad, 2))
+                } else {
+                    0.0
+                }) + p.we_mxsl_per_rad * t69));
+        let we_isometric_torque = if t70 < d.c60 { d.c60 } else { t70 };
+        let we_bh = p.we_mvsh
+            * (p.we_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
+        let t71 = if we_sec_torque_active < 0.0 { 0.0 } else { we_sec_torque_active };
+        let t72 = p.mvshl * we_bh;
+        let t73 = we_sec_torque_active - we_isometric_torque;
+        let we_lengthening_pole = d.c22 * (we_isometric_torque * d.c61);
+        let t74 = p.lengthening_pole_fraction * we_lengthening_pole;
+        let we_cc_velocity = if ph[5].active {
+            if we_sec_torque_active < we_isometric_torque {
+                we_bh * (we_isometric_torque - t71)
+                    / (t71 + p.we_mvsh * we_isometric_torque)
+            } else {
+                if t73 < t74 {
+                    -(t72 * (t73 / (we_lengthening_pole - t73)))
+                } else {
+                    -(t72 * (d.c23 + (t73 - t74) / (d.c24 * we_lengthening_pole)))
+                }
+            }
+        } else {
+            -y[5]
+        };
+        let we_sec_torque = if ph[5].active { we_sec_torque_active } else { 0.0 };
+        let we_pec_torque = d.we_k1pec * (-1.0 + lanes::exp(t68 * d.we_k2pec))
+            + p.we_pesl_nm_per_rad * t68;
+        let we_torque = we_sec_torque + we_pec_torque;
+        let shoulder_muscle_torque = se_torque - sf_torque;
+        let elbow_muscle_torque = ee_torque - ef_torque;
+        let wrist_muscle_torque = wf_torque - we_torque;
+        let t75 = shoulder_muscle_torque - p.shoulder_viscosity_nm_s_per_rad * y[3]
+            - (t17 * t28
+                + (t16 * (t15 + t24)
+                    + (t18 * t27
+                        + (t13 * (-2.0 * t11 + -2.0 * t12 + t24) + y[4] * y[4] * t26)
+                        - t17 * t23)))
+            - (-(d.c12 * t19) - d.c10 * (p.upper_arm_cm_from_proximal_m * s6)
+                - d.c11 * t19 + t31 + t33 + t34);
+        let t76 = 1.0 / mass_00;
+        let t77 = mass_01 * t76;
+        let t78 = mass_02 * t76;
+        let t79 = mass_11 - mass_00 * lanes::powi(t77, 2);
+        let t80 = 1.0 / t79;
+        let t81 = t80 * (mass_12 - mass_00 * (t77 * t78));
+        let t82 = elbow_muscle_torque - p.elbow_viscosity_nm_s_per_rad * y[4]
+            - (t16 * t28
+                + (t29
+                    + (t13 * t26
+                        + (d.c2 * t3 * s4
+                            + (t3 * d.c5 * s4 + (-2.0 * t20 - t14 * t18))))))
+            - (t31 + t33 + t34) - t75 * t77;
+        let wrist_acceleration = 1.0
+            / (d.mass_22 - mass_00 * lanes::powi(t78, 2) - t79 * lanes::powi(t81, 2))
             * (t32
                 + (wrist_muscle_torque - p.wrist_viscosity_nm_s_per_rad * y[5]
                     - (t16 * t27 + (t29 + (d.c8 * (t1 * t2) * s5 - t20)) - t13 * t23))
@@ -2686,6 +5553,123 @@ impl Arm {
             ],
         }
     }
+    /// Each muscle's SEC + PEC torque (N·m, action frame) at (t, y): the
+    /// `muscle_torque_nm` of [`Arm::outputs`], for less work.
+    pub fn muscle_torques(
+        &self,
+        t: f64,
+        y: &[f64; DIM],
+        ph: &[MusclePhase; N_MUSCLES],
+    ) -> [f64; N_MUSCLES] {
+        let (p, d) = (&self.p, &self.d);
+        let t1 = -t;
+        let se_activation = if ph[0].active {
+            ph[0].base + ph[0].amp * lanes::exp((ph[0].t0_s + t1) / ph[0].tau_s)
+        } else {
+            0.0
+        };
+        let se_sec_stretch = y[6] - y[0];
+        let se_sec_torque_active = se_activation * d.se_k1sec
+            * (-1.0
+                + (if ph[0].active {
+                    lanes::exp(se_sec_stretch * d.se_k2sec)
+                } else {
+                    1.0
+                }));
+        let se_sec_torque = if ph[0].active { se_sec_torque_active } else { 0.0 };
+        let t2 = y[0] + d.c18;
+        let se_pec_torque = d.se_k1pec * (-1.0 + lanes::exp(-(t2 * d.se_k2pec)))
+            - p.se_pesl_nm_per_rad * t2;
+        let se_torque = se_sec_torque + se_pec_torque;
+        let sf_activation = if ph[1].active {
+            ph[1].base + ph[1].amp * lanes::exp((ph[1].t0_s + t1) / ph[1].tau_s)
+        } else {
+            0.0
+        };
+        let sf_sec_stretch = y[0] + y[7];
+        let sf_sec_torque_active = sf_activation * d.sf_k1sec
+            * (-1.0
+                + (if ph[1].active {
+                    lanes::exp(sf_sec_stretch * d.sf_k2sec)
+                } else {
+                    1.0
+                }));
+        let sf_sec_torque = if ph[1].active { sf_sec_torque_active } else { 0.0 };
+        let sf_pec_torque = d.sf_k1pec * (-1.0 + lanes::exp(t2 * d.sf_k2pec))
+            + p.sf_pesl_nm_per_rad * t2;
+        let sf_torque = sf_sec_torque + sf_pec_torque;
+        let ee_activation = if ph[2].active {
+            ph[2].base + ph[2].amp * lanes::exp((ph[2].t0_s + t1) / ph[2].tau_s)
+        } else {
+            0.0
+        };
+        let ee_sec_stretch = y[8] - y[1];
+        let ee_sec_torque_active = ee_activation * d.ee_k1sec
+            * (-1.0
+                + (if ph[2].active {
+                    lanes::exp(ee_sec_stretch * d.ee_k2sec)
+                } else {
+                    1.0
+                }));
+        let ee_sec_torque = if ph[2].active { ee_sec_torque_active } else { 0.0 };
+        let t3 = y[1] + d.c36;
+        let ee_pec_torque = d.ee_k1pec * (-1.0 + lanes::exp(-(t3 * d.ee_k2pec)))
+            - p.ee_pesl_nm_per_rad * t3;
+        let ee_torque = ee_sec_torque + ee_pec_torque;
+        let ef_activation = if ph[3].active {
+            ph[3].base + ph[3].amp * lanes::exp((ph[3].t0_s + t1) / ph[3].tau_s)
+        } else {
+            0.0
+        };
+        let ef_sec_stretch = y[1] + y[9];
+        let ef_sec_torque_active = ef_activation * d.ef_k1sec
+            * (-1.0
+                + (if ph[3].active {
+                    lanes::exp(ef_sec_stretch * d.ef_k2sec)
+                } else {
+                    1.0
+                }));
+        let ef_sec_torque = if ph[3].active { ef_sec_torque_active } else { 0.0 };
+        let ef_pec_torque = d.ef_k1pec * (-1.0 + lanes::exp(t3 * d.ef_k2pec))
+            + p.ef_pesl_nm_per_rad * t3;
+        let ef_torque = ef_sec_torque + ef_pec_torque;
+        let wf_activation = if ph[4].active {
+            ph[4].base + ph[4].amp * lanes::exp((ph[4].t0_s + t1) / ph[4].tau_s)
+        } else {
+            0.0
+        };
+        let wf_sec_stretch = y[10] - y[2];
+        let wf_sec_torque_active = wf_activation * d.wf_k1sec
+            * (-1.0
+                + (if ph[4].active {
+                    lanes::exp(wf_sec_stretch * d.wf_k2sec)
+                } else {
+                    1.0
+                }));
+        let wf_sec_torque = if ph[4].active { wf_sec_torque_active } else { 0.0 };
+        let t4 = y[2] + d.c51;
+        let wf_pec_torque = d.wf_k1pec * (-1.0 + lanes::exp(-(t4 * d.wf_k2pec)))
+            - p.wf_pesl_nm_per_rad * t4;
+        let wf_torque = wf_sec_torque + wf_pec_torque;
+        let we_activation = if ph[5].active {
+            ph[5].base + ph[5].amp * lanes::exp((ph[5].t0_s + t1) / ph[5].tau_s)
+        } else {
+            0.0
+        };
+        let we_sec_stretch = y[2] + y[11];
+        let we_sec_torque_active = we_activation * d.we_k1sec
+            * (-1.0
+                + (if ph[5].active {
+                    lanes::exp(we_sec_stretch * d.we_k2sec)
+                } else {
+                    1.0
+                }));
+        let we_sec_torque = if ph[5].active { we_sec_torque_active } else { 0.0 };
+        let we_pec_torque = d.we_k1pec * (-1.0 + lanes::exp(t4 * d.we_k2pec))
+            + p.we_pesl_nm_per_rad * t4;
+        let we_torque = we_sec_torque + we_pec_torque;
+        [se_torque, sf_torque, ee_torque, ef_torque, wf_torque, we_torque]
+    }
     /// (kinetic, potential) energy of the chain (J); potential is zero at
     /// shoulder height.
     pub fn energy(&self, y: &[f64; DIM]) -> (f64, f64) {
@@ -2694,28 +5678,29 @@ impl Arm {
         let t2 = y[5] + t1;
         let t3 = y[3] * y[3];
         let t4 = y[3] * t1;
-        let (s5, c5) = y[1].sin_cos();
+        let (s5, c5) = lanes::sin_cos(y[1]);
         let t6 = t1 * t1;
-        let (s7, c7) = y[2].sin_cos();
-        let (s8, c8) = y[0].sin_cos();
+        let (s7, c7) = lanes::sin_cos(y[2]);
+        let (s8, c8) = lanes::sin_cos(y[0]);
         let t9 = p.upper_arm_length_m * c8;
         let t10 = c5 * c8 - s5 * s8;
         (
             d.c6 * (y[3] * t2) * (c5 * c7 - s7 * s5)
-                + (0.5 * (p.hand_inertia_about_cm_kg_m2 * t2.powi(2))
+                + (0.5 * (p.hand_inertia_about_cm_kg_m2 * lanes::powi(t2, 2))
                     + (0.5 * (d.c9 * (t2 * t2))
                         + (c7 * (d.c8 * (t1 * t2))
                             + (0.5 * (t6 * d.c7)
                                 + (c5 * (t4 * d.c5)
                                     + (0.5 * (t3 * d.c4)
-                                        + (0.5 * (p.forearm_inertia_about_cm_kg_m2 * t1.powi(2))
+                                        + (0.5
+                                            * (p.forearm_inertia_about_cm_kg_m2 * lanes::powi(t1, 2))
                                             + (0.5 * (d.c3 * t6)
                                                 + (c5 * (d.c2 * t4)
                                                     + (0.5 * (t3 * d.c1)
                                                         + (0.5 * (d.c0 * t3)
                                                             + 0.5
                                                                 * (p.upper_arm_inertia_about_cm_kg_m2
-                                                                    * y[3].powi(2))))))))))))),
+                                                                    * lanes::powi(y[3], 2))))))))))))),
             d.c11 * (p.forearm_cm_from_proximal_m * t10)
                 + (d.c12 * (p.forearm_length_m * t10)
                     + (d.c12

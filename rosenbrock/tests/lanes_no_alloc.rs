@@ -1,0 +1,64 @@
+//! `integrate_lanes` allocates its workspace once per call and nothing per step or per
+//! task: a counting global allocator sees one allocation for a whole run of many tasks.
+//! (Own binary with `harness = false`, so no test-harness thread allocates concurrently.)
+
+mod lane_problem;
+
+use lane_problem::{LaneThrows, Params, N, Q};
+use rosenbrock::{Method, Options, Rosenbrock};
+use std::alloc::{GlobalAlloc, Layout, System as SystemAlloc};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { SystemAlloc.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { SystemAlloc.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn run<const L: usize>(method: Method, tasks: &[Params]) -> bool {
+    let solver = Rosenbrock::new(method, Options::tolerances(1e-6, 1e-8));
+    let mut sys = LaneThrows::<L>::new(tasks.to_vec());
+    sys.record = false;
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let report = solver.integrate_lanes::<N, Q, L, _>(&mut sys);
+    let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    let ok = during == 1 && sys.finished == tasks.len() && sys.checksum.is_finite();
+    println!(
+        "test {} L = {L} lane allocations ... {} ({during} allocations for {} tasks, {} lane-wide f calls)",
+        method.tableau().name,
+        if ok { "ok" } else { "FAILED" },
+        report.tasks,
+        report.rhs_calls
+    );
+    ok
+}
+
+fn main() {
+    let tasks: Vec<Params> = (0..24)
+        .map(|s| Params::random(s + 1, 0.3 + 0.2 * (s % 4) as f64))
+        .collect();
+    let mut failures = 0;
+    for method in Method::ALL {
+        failures += usize::from(!run::<1>(method, &tasks));
+        failures += usize::from(!run::<4>(method, &tasks));
+        failures += usize::from(!run::<8>(method, &tasks));
+    }
+    println!(
+        "{} passed, {failures} failed",
+        3 * Method::ALL.len() - failures
+    );
+    if failures > 0 {
+        std::process::exit(1);
+    }
+}

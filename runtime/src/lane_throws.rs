@@ -1,0 +1,259 @@
+//! Many throws at once: the compiled arm integrated `L` throws at a time in SIMD lanes.
+//!
+//! One throw is latency-bound: its 12-state f, the small block LU and the stage solves
+//! leave most of a core's vector units idle. The generated lane functions
+//! (`Arm::rhs_lanes`, `jacobian_lanes`, `time_derivative_lanes`) evaluate `L` throws for
+//! little more than the price of one, and [`rosenbrock::lanes`] steps each lane with its
+//! own step size, breakpoints and samples, refilling a lane with the next throw as soon as
+//! its throw ends. Lanes share the parameters (the generated `Arm`); each has its own
+//! schedule, so a batch over activation times runs entirely in lanes, and a batch over
+//! spec numbers runs one parameter set at a time ([`simulate_many`] groups them).
+//!
+//! A throw's numbers do not depend on the lanes it shares a run with, nor on `L`: every
+//! lane operation is element-wise and the step control is per lane. They equal
+//! [`crate::throw::simulate`]'s bit for bit when the scalar and lane functions compute the
+//! same floating-point values (tested in tests/lanes.rs).
+
+use lanes::F64s;
+use model_spec::Model;
+use rosenbrock::lanes::{LaneSystem, LaneTask};
+use rosenbrock::{IntegrationError, Rosenbrock, Stats};
+
+use crate::arm::{initial_state, piece_at};
+use crate::generated::arm::{Arm, Params, DIM, N_JOINTS, N_MUSCLES};
+use crate::schedule::{model_pieces, MusclePhaseLanes, Piece};
+use crate::throw::{evaluate_with, sample_times, Throw, ThrowError, Trajectory};
+
+/// Lanes per run: measured fastest on the development machine (docs/performance.md).
+pub const LANES: usize = 8;
+
+/// One throw while it occupies a lane.
+struct InLane<'m> {
+    /// Position in the caller's list.
+    index: usize,
+    model: &'m Model,
+    pieces: Vec<Piece>,
+    breakpoints: Vec<f64>,
+    times: Vec<f64>,
+    /// Samples as they arrive, `DIM` values each.
+    states: Vec<f64>,
+}
+
+/// The compiled arm as a [`LaneSystem`]: a queue of throws of one parameter set.
+struct ArmLanes<'a, const L: usize> {
+    arm: &'a Arm,
+    models: &'a [&'a Model],
+    next: usize,
+    lanes: Vec<Option<InLane<'a>>>,
+    phases: [MusclePhaseLanes<L>; N_MUSCLES],
+    results: Vec<Option<Result<Throw, ThrowError>>>,
+}
+
+fn to_lanes<const L: usize, const N: usize>(x: &[[f64; L]; N]) -> [F64s<L>; N] {
+    std::array::from_fn(|k| F64s(x[k]))
+}
+
+impl<const L: usize> ArmLanes<'_, L> {
+    fn set_phases(&mut self, lane: usize, piece: usize) {
+        let throw = self.lanes[lane].as_ref().expect("lane holds a throw");
+        for (m, ph) in throw.pieces[piece].muscles.iter().enumerate() {
+            self.phases[m].set_lane(lane, ph);
+        }
+    }
+}
+
+impl<const L: usize> LaneSystem<DIM, L> for ArmLanes<'_, L> {
+    fn rhs(&self, t: &[f64; L], y: &[[f64; L]; DIM], dy: &mut [[f64; L]; DIM]) {
+        let mut out = [F64s::splat(0.0); DIM];
+        self.arm
+            .rhs_lanes(F64s(*t), &to_lanes(y), &self.phases, &mut out);
+        for k in 0..DIM {
+            dy[k] = out[k].0;
+        }
+    }
+
+    fn jacobian(&self, t: &[f64; L], y: &[[f64; L]; DIM], jac: &mut [[[f64; L]; DIM]; DIM]) {
+        let mut out = [F64s::splat(0.0); DIM * DIM];
+        self.arm
+            .jacobian_lanes(F64s(*t), &to_lanes(y), &self.phases, &mut out);
+        for j in 0..DIM {
+            for i in 0..DIM {
+                jac[j][i] = out[i + j * DIM].0;
+            }
+        }
+    }
+
+    fn time_derivative(&self, t: &[f64; L], y: &[[f64; L]; DIM], dfdt: &mut [[f64; L]; DIM]) {
+        let mut out = [F64s::splat(0.0); DIM];
+        self.arm
+            .time_derivative_lanes(F64s(*t), &to_lanes(y), &self.phases, &mut out);
+        for k in 0..DIM {
+            dfdt[k] = out[k].0;
+        }
+    }
+
+    fn breakpoints(&self, lane: usize) -> &[f64] {
+        self.lanes[lane]
+            .as_ref()
+            .map_or(&[], |th| th.breakpoints.as_slice())
+    }
+
+    fn enter_piece(&mut self, lane: usize, t: f64, y: &mut [f64; DIM]) {
+        let Some(throw) = self.lanes[lane].as_ref() else {
+            return;
+        };
+        let k = piece_at(&throw.pieces, t);
+        for (m, phase) in throw.pieces[k].muscles.iter().enumerate() {
+            if phase.reset_cc {
+                let j = crate::generated::arm::MUSCLE_JOINT[m];
+                y[2 * N_JOINTS + m] = crate::generated::arm::MUSCLE_SIGN[m] * y[j];
+            }
+        }
+        self.set_phases(lane, k);
+    }
+
+    fn load(&mut self, lane: usize) -> Option<LaneTask<DIM>> {
+        if self.next >= self.models.len() {
+            self.lanes[lane] = None;
+            return None;
+        }
+        let index = self.next;
+        self.next += 1;
+        let model = self.models[index];
+        let pieces = model_pieces(model, &model.schedule);
+        let times = sample_times(model, 1);
+        let y0: [f64; DIM] = initial_state(model)
+            .try_into()
+            .expect("the model has the compiled structure");
+        self.lanes[lane] = Some(InLane {
+            index,
+            model,
+            breakpoints: pieces.iter().skip(1).map(|p| p.start_s).collect(),
+            states: Vec::with_capacity(times.len() * DIM),
+            times,
+            pieces,
+        });
+        self.set_phases(lane, 0);
+        Some(LaneTask {
+            t0: 0.0,
+            t_end: model.end_time_s,
+            y0,
+        })
+    }
+
+    fn sample_times(&self, lane: usize) -> &[f64] {
+        self.lanes[lane]
+            .as_ref()
+            .map_or(&[], |th| th.times.as_slice())
+    }
+
+    fn observe(&mut self, lane: usize, _t: f64, y: &[f64; DIM]) {
+        if let Some(th) = self.lanes[lane].as_mut() {
+            th.states.extend_from_slice(y);
+        }
+    }
+
+    fn finish(&mut self, lane: usize, _y: &[f64; DIM], result: Result<Stats, IntegrationError>) {
+        let Some(th) = self.lanes[lane].take() else {
+            return;
+        };
+        let outcome = result
+            .map_err(ThrowError::from)
+            .and_then(|stats| judge(self.arm, th.model, th.pieces, th.times, th.states, stats));
+        self.results[th.index] = Some(outcome);
+    }
+}
+
+/// Release, range and limits of a finished lane, as [`crate::throw::simulate`] ends.
+fn judge(
+    arm: &Arm,
+    model: &Model,
+    pieces: Vec<Piece>,
+    times: Vec<f64>,
+    states: Vec<f64>,
+    stats: Stats,
+) -> Result<Throw, ThrowError> {
+    if states.len() != times.len() * DIM {
+        return Err(ThrowError {
+            time_s: model.end_time_s,
+            reason: format!(
+                "the integrator returned {} samples, {} were asked for",
+                states.len() / DIM,
+                times.len()
+            ),
+        });
+    }
+    let traj = Trajectory {
+        dim: DIM,
+        times_s: times,
+        states,
+        pieces: Vec::new(),
+    };
+    let mut throw = evaluate_with(model, arm, &pieces, &traj, 1);
+    throw.work = stats.into();
+    Ok(throw)
+}
+
+/// The throws of `models`, which must all have the parameters of `arm` (the compiled
+/// structure and equal [`Params`]), `L` at a time. Results are in the order of `models`.
+pub fn simulate_lanes<const L: usize>(
+    arm: &Arm,
+    models: &[&Model],
+    solver: &Rosenbrock,
+) -> Vec<Result<Throw, ThrowError>> {
+    let mut system = ArmLanes::<L> {
+        arm,
+        models,
+        next: 0,
+        lanes: (0..L).map(|_| None).collect(),
+        phases: [MusclePhaseLanes::default(); N_MUSCLES],
+        results: vec![None; models.len()],
+    };
+    solver.integrate_lanes::<DIM, N_JOINTS, L, _>(&mut system);
+    system
+        .results
+        .into_iter()
+        .map(|r| {
+            r.unwrap_or_else(|| {
+                Err(ThrowError {
+                    time_s: 0.0,
+                    reason: "the lane integrator did not finish this throw".into(),
+                })
+            })
+        })
+        .collect()
+}
+
+/// Summaries of the throws of `models` (as [`crate::throw::simulate`] with
+/// `Detail::Summary` gives them, in order), [`LANES`] at a time: consecutive models with
+/// equal parameters share a run. A model of another structure than the compiled one
+/// gets that error.
+pub fn simulate_many(models: &[&Model], solver: &Rosenbrock) -> Vec<Result<Throw, ThrowError>> {
+    let mut out = Vec::with_capacity(models.len());
+    let mut start = 0;
+    while start < models.len() {
+        let arm = match Arm::from_model(models[start]) {
+            Ok(arm) => arm,
+            Err(e) => {
+                out.push(Err(ThrowError {
+                    time_s: 0.0,
+                    reason: e.to_string(),
+                }));
+                start += 1;
+                continue;
+            }
+        };
+        let mut end = start + 1;
+        while end < models.len() && same_params(arm.params(), models[end]) {
+            end += 1;
+        }
+        out.extend(simulate_lanes::<LANES>(&arm, &models[start..end], solver));
+        start = end;
+    }
+    out
+}
+
+fn same_params(p: &Params, model: &Model) -> bool {
+    model.structure().fingerprint() == crate::generated::arm::STRUCTURE
+        && Params::from_model(model) == *p
+}
