@@ -1,21 +1,63 @@
 //! Throws per second of the bundled arm, end to end (integration, 1 ms sampling,
 //! release, limits): per method and tolerance, generated against hand-written, and a
-//! 4,913-throw batch (Chapter 3's SHORT1) on 1 and 2 threads. The range error each
+//! batch of 256 varied throws in SIMD lanes and one at a time, and a 4,913-throw batch
+//! (Chapter 3's SHORT1) on 1 and 2 threads. The range error each
 //! configuration reaches is printed beside it (against Rodas5P at rtol 1e-12): a speed
 //! is only meaningful with its accuracy.
 
 use std::path::Path;
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use rosenbrock::{Method, Options, Rosenbrock};
 use runtime::batch::{self, Progress, RunOptions};
 use runtime::experiment::{parse_experiment, Plan};
 use runtime::generated::arm::Arm;
+use runtime::lane_throws::simulate_many;
 use runtime::reference::ReferenceArm;
 use runtime::throw::{simulate, Detail};
 
 fn solver(method: Method, rtol: f64) -> Rosenbrock {
     Rosenbrock::new(method, Options::tolerances(rtol, rtol * 1e-2))
+}
+
+/// The range of one throw, integrated on its own.
+fn one(m: &model_spec::Model, s: &Rosenbrock) -> f64 {
+    simulate(
+        m,
+        Arm::from_model(m).unwrap(),
+        &m.schedule,
+        s,
+        Detail::Summary,
+    )
+    .unwrap()
+    .range_m
+}
+
+/// `n` copies of the model's schedule with every onset and offset moved by up to ±20 ms
+/// (fixed seed), as `throwsim bench` makes them.
+fn jittered(m: &model_spec::Model, n: usize) -> Vec<model_spec::Model> {
+    let mut state = 0x7405_u64;
+    let mut uniform = move || {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (0..n)
+        .map(|_| {
+            let mut v = m.clone();
+            for acts in &mut v.schedule {
+                for act in acts.iter_mut() {
+                    act.on_s = (act.on_s + (2.0 * uniform() - 1.0) * 0.02).clamp(0.0, 0.54);
+                    if let Some(off) = act.off_s.as_mut() {
+                        *off = (*off + (2.0 * uniform() - 1.0) * 0.02).max(act.on_s + 1e-3);
+                    }
+                }
+            }
+            v
+        })
+        .collect()
 }
 
 fn bench(c: &mut Criterion) {
@@ -79,13 +121,79 @@ fn bench(c: &mut Criterion) {
     });
     g.finish();
 
+    // Many throws in SIMD lanes (what `batch` and `throwsim bench` run): 256 schedules
+    // around the optimum, every activation time moved by up to ±20 ms. Criterion's
+    // throughput line gives throws per second; the worst range error over the 256 is
+    // printed beside it.
+    let varied = jittered(&m, 256);
+    let refs: Vec<&model_spec::Model> = varied.iter().collect();
+    let tight = solver(Method::Rodas5P, 1e-12);
+    let exact: Vec<f64> = varied.iter().map(|v| one(v, &tight)).collect();
+    let mut g = c.benchmark_group("256 varied throws");
+    g.throughput(Throughput::Elements(refs.len() as u64));
+    g.sample_size(20);
+    for (method, rtol, lanes) in [
+        (Method::Rodas5P, 2e-4, true),
+        (Method::Rodas5P, 1e-4, true),
+        (Method::Rodas5P, 2e-4, false),
+    ] {
+        let s = solver(method, rtol);
+        let got: Vec<f64> = if lanes {
+            simulate_many(&refs, &s)
+                .into_iter()
+                .map(|t| t.unwrap().range_m)
+                .collect()
+        } else {
+            varied.iter().map(|v| one(v, &s)).collect()
+        };
+        let worst = got
+            .iter()
+            .zip(&exact)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let how = if lanes {
+            format!("{} SIMD lanes", runtime::lane_throws::LANES)
+        } else {
+            "one at a time".into()
+        };
+        let label = format!("{method:?} rtol {rtol:e}, {how} (worst range error {worst:.1e} m)");
+        eprintln!("{label}");
+        g.bench_function(label, |b| {
+            b.iter(|| -> f64 {
+                if lanes {
+                    simulate_many(&refs, &s)
+                        .into_iter()
+                        .map(|t| t.unwrap().range_m)
+                        .sum()
+                } else {
+                    varied.iter().map(|v| one(v, &s)).sum()
+                }
+            })
+        });
+    }
+    g.finish();
+
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let file = root.join("experiments/chapter3/SHORT1.ron");
     let mut exp = parse_experiment(&std::fs::read_to_string(&file).unwrap(), &file).unwrap();
-    exp.solver.rtol = 1e-3;
+    exp.solver.rtol = 2e-4;
     let plan = Plan::new(exp, file.parent().unwrap()).unwrap();
+    // The accuracy of this batch: every 77th throw against rtol 1e-12.
+    let fast = batch::solver_of(&plan).unwrap();
+    let worst = (0..plan.len())
+        .step_by(77)
+        .filter_map(|i| {
+            let m = plan.model(i).ok()?;
+            Some((one(&m, &fast) - one(&m, &tight)).abs())
+        })
+        .fold(0.0, f64::max);
     let dir = std::env::temp_dir().join(format!("throwsim-bench-{}", std::process::id()));
-    let mut g = c.benchmark_group("4,913-throw batch (SHORT1, Rodas5P rtol 1e-3)");
+    let name = format!(
+        "4,913-throw batch (SHORT1, Rodas5P rtol 2e-4, {} SIMD lanes; worst range error of 64 throws {worst:.1e} m)",
+        runtime::lane_throws::LANES
+    );
+    eprintln!("{name}");
+    let mut g = c.benchmark_group(name);
     g.sample_size(10);
     for threads in [1, 2] {
         g.bench_function(format!("{threads} thread(s)"), |b| {

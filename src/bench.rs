@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 use runtime::generated::arm::Arm;
+use runtime::lane_throws::simulate_many;
 use runtime::throw::{simulate, Detail};
 
 use crate::cli::{self, Failure, ModelArgs};
@@ -27,9 +28,19 @@ pub struct BenchArgs {
     /// of these is reported).
     #[arg(long, default_value_t = 64)]
     pub check: usize,
+    /// How to integrate: `lanes` (several throws at once in SIMD lanes, as `batch` does),
+    /// `scalar` (one throw at a time, as `throw` does) or `both` (each, same throws).
+    #[arg(long, default_value = "both")]
+    pub engine: String,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+}
+
+/// One timed pass over the batch.
+struct Pass {
+    secs: f64,
+    results: Vec<Result<runtime::throw::Throw, String>>,
 }
 
 /// SplitMix64, for a reproducible batch.
@@ -79,10 +90,64 @@ pub fn bench(a: &BenchArgs) -> Result<(), Failure> {
         let arm = Arm::from_model(m).map_err(|e| e.to_string())?;
         simulate(m, arm, &m.schedule, s, Detail::Summary).map_err(|e| e.to_string())
     };
-    let started = Instant::now();
-    let results: Vec<Result<runtime::throw::Throw, String>> =
-        pool.install(|| models.par_iter().map(|m| run(m, &solver)).collect());
-    let secs = started.elapsed().as_secs_f64();
+    let (lanes, scalar) = match a.engine.as_str() {
+        "both" => (true, true),
+        "lanes" => (true, false),
+        "scalar" => (false, true),
+        other => {
+            return Err(Failure::Input(format!(
+                "--engine {other:?}: lanes, scalar or both"
+            )))
+        }
+    };
+    // Blocks of a few lane-fulls per task, as `batch` runs them.
+    let block = 4 * runtime::lane_throws::LANES;
+    let refs: Vec<&model_spec::Model> = models.iter().collect();
+    let lane_pass = lanes.then(|| {
+        let started = Instant::now();
+        let results: Vec<Result<runtime::throw::Throw, String>> = pool.install(|| {
+            refs.par_chunks(block)
+                .flat_map_iter(|b| simulate_many(b, &solver))
+                .map(|r| r.map_err(|e| e.to_string()))
+                .collect()
+        });
+        Pass {
+            secs: started.elapsed().as_secs_f64(),
+            results,
+        }
+    });
+    let scalar_pass = scalar.then(|| {
+        let started = Instant::now();
+        let results: Vec<Result<runtime::throw::Throw, String>> =
+            pool.install(|| models.par_iter().map(|m| run(m, &solver)).collect());
+        Pass {
+            secs: started.elapsed().as_secs_f64(),
+            results,
+        }
+    });
+    if let (Some(l), Some(s)) = (&lane_pass, &scalar_pass) {
+        // The two engines compute the same numbers (tests/lanes.rs); say so if not.
+        let differ = l
+            .results
+            .iter()
+            .zip(&s.results)
+            .filter(|(a, b)| match (a, b) {
+                (Ok(a), Ok(b)) => a.range_m.to_bits() != b.range_m.to_bits(),
+                (Err(_), Err(_)) => false,
+                _ => true,
+            })
+            .count();
+        if differ > 0 {
+            return Err(Failure::Internal(format!(
+                "{differ} throws differ between lanes and one at a time"
+            )));
+        }
+    }
+    let main = lane_pass
+        .as_ref()
+        .or(scalar_pass.as_ref())
+        .expect("an engine ran");
+    let (secs, results) = (main.secs, &main.results);
     let failed = results.iter().filter(|r| r.is_err()).count();
     let checked = a.check.min(a.throws);
     let mut worst: f64 = 0.0;
@@ -105,12 +170,20 @@ pub fn bench(a: &BenchArgs) -> Result<(), Failure> {
         .sum();
     let ok = a.throws - failed;
     let rate = a.throws as f64 / secs;
+    let scalar_rate = scalar_pass.as_ref().map(|p| a.throws as f64 / p.secs);
+    let engine = if lane_pass.is_some() {
+        format!("{} SIMD lanes", runtime::lane_throws::LANES)
+    } else {
+        "one throw at a time".to_string()
+    };
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     if a.json {
         let v = serde_json::json!({
             "throws": a.throws,
+            "engine": engine,
             "throws_per_s": rate,
             "throws_per_s_per_thread": rate / threads as f64,
+            "throws_per_s_one_at_a_time": scalar_rate,
             "seconds": secs,
             "range_error_m": worst,
             "range_error_checked_throws": errors.len(),
@@ -124,10 +197,16 @@ pub fn bench(a: &BenchArgs) -> Result<(), Failure> {
         println!("{v}");
     } else {
         println!(
-            "{} throws in {secs:.3} s on {threads} thread(s) ({cores} cores here): {rate:.0} throws/s, {:.0} per thread",
+            "{} throws in {secs:.3} s on {threads} thread(s) ({cores} cores here), {engine}: {rate:.0} throws/s, {:.0} per thread",
             a.throws,
             rate / threads as f64
         );
+        if let (Some(sr), true) = (scalar_rate, lane_pass.is_some()) {
+            println!(
+                "  one throw at a time: {sr:.0} throws/s ({:.2}x slower), the same numbers",
+                rate / sr
+            );
+        }
         println!(
             "  {method:?} at rtol {:e}: worst range error {worst:.2e} m over {} throws checked against rtol 1e-12; {:.0} steps a throw; {failed} failed",
             a.model.rtol,

@@ -509,7 +509,7 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
         .map(|(i, &id)| {
             let i = idx(i);
             let e = b.lane_operand(id);
-            quote!(dy[#i] = #e;)
+            quote!(dy[#i] = (#e).0;)
         })
         .collect();
     let mut b = lane_body();
@@ -517,9 +517,9 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
     let jac_lanes_assign: Vec<TokenStream> = nonzero
         .iter()
         .map(|&(k, id)| {
-            let k = idx(k);
+            let (i, j) = (idx(k % dim), idx(k / dim));
             let e = b.lane_operand(id);
-            quote!(jac[#k] = #e;)
+            quote!(jac[#j][#i] = (#e).0;)
         })
         .collect();
     let mut b = lane_body();
@@ -532,37 +532,9 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
         .map(|(i, &id)| {
             let i = idx(i);
             let e = b.lane_operand(id);
-            quote!(dfdt[#i] = #e;)
+            quote!(dfdt[#i] = (#e).0;)
         })
         .collect();
-
-    // All three at a step's start, sharing every subexpression (the mass matrix, its
-    // factors, the exps of the activations and tendons).
-    let dt_nonzero: Vec<(usize, Id)> = sys
-        .time_derivative
-        .iter()
-        .enumerate()
-        .filter(|(_, &id)| a.constant(id) != Some(0.0))
-        .map(|(i, &id)| (i, id))
-        .collect();
-    let mut all3: Vec<Id> = sys.rhs.clone();
-    all3.extend(&jac_roots);
-    all3.extend(dt_nonzero.iter().map(|&(_, id)| id));
-    let mut b = lane_body();
-    let all3_lets = b.bindings(&all3);
-    let mut all3_assign: Vec<TokenStream> = Vec::new();
-    for (i, &id) in sys.rhs.iter().enumerate() {
-        let (i, e) = (idx(i), b.lane_operand(id));
-        all3_assign.push(quote!(dy[#i] = #e;));
-    }
-    for &(k, id) in &nonzero {
-        let (k, e) = (idx(k), b.lane_operand(id));
-        all3_assign.push(quote!(jac[#k] = #e;));
-    }
-    for &(i, id) in &dt_nonzero {
-        let (i, e) = (idx(i), b.lane_operand(id));
-        all3_assign.push(quote!(dfdt[#i] = #e;));
-    }
 
     // outputs
     let mut out_roots = Vec::new();
@@ -598,6 +570,16 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
     let mut b = body(true);
     let tq_lets = b.bindings(&torque_roots);
     let o_tq = list(&b, &mut torque_roots.iter().copied());
+    let mut b = lane_body();
+    let tq_lanes_lets = b.bindings(&torque_roots);
+    let tq_lanes_assign: Vec<TokenStream> = torque_roots
+        .iter()
+        .enumerate()
+        .map(|(m, &id)| {
+            let (m, e) = (idx(m), b.lane_operand(id));
+            quote!(torque_nm[#m] = (#e).0;)
+        })
+        .collect();
 
     // energy
     let mut b = body(true);
@@ -768,42 +750,38 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
             }
 
             /// [`Arm::rhs`] for `L` throws at once: lane l of every argument is one throw
-            /// (same parameters, its own t, state and phases).
+            /// (same parameters, its own t in s, state and phases). Arrays are lane-minor:
+            /// `y[k][l]` is state k of throw l, as `rosenbrock::lanes` stores them.
             #[inline]
-            pub fn rhs_lanes<const L: usize>(&self, t: F64s<L>, y: &[F64s<L>; DIM], ph: &[MusclePhaseLanes<L>; N_MUSCLES], dy: &mut [F64s<L>; DIM]) {
+            pub fn rhs_lanes<const L: usize>(&self, t: &[f64; L], y: &[[f64; L]; DIM], ph: &[MusclePhaseLanes<L>; N_MUSCLES], dy: &mut [[f64; L]; DIM]) {
                 let (p, d) = (&self.p, &self.d);
+                let t = F64s(*t);
+                let y: [F64s<L>; DIM] = std::array::from_fn(|k| F64s(y[k]));
                 #rhs_lanes_lets
                 #(#rhs_lanes_assign)*
             }
 
-            /// [`Arm::jacobian`] for `L` throws at once.
+            /// [`Arm::jacobian`] for `L` throws at once: `jac[j][i][l]` = ∂f_i/∂y_j of
+            /// throw l. Only the structurally non-zero entries are written: `jac` must
+            /// arrive zeroed.
             #[inline]
-            pub fn jacobian_lanes<const L: usize>(&self, t: F64s<L>, y: &[F64s<L>; DIM], ph: &[MusclePhaseLanes<L>; N_MUSCLES], jac: &mut [F64s<L>; DIM * DIM]) {
+            pub fn jacobian_lanes<const L: usize>(&self, t: &[f64; L], y: &[[f64; L]; DIM], ph: &[MusclePhaseLanes<L>; N_MUSCLES], jac: &mut [[[f64; L]; DIM]; DIM]) {
                 let (p, d) = (&self.p, &self.d);
-                *jac = [F64s::<L>::splat(0.0); DIM * DIM];
+                let t = F64s(*t);
+                let y: [F64s<L>; DIM] = std::array::from_fn(|k| F64s(y[k]));
                 #jac_lanes_lets
                 #(#jac_lanes_assign)*
             }
 
-            /// [`Arm::time_derivative`] for `L` throws at once.
+            /// [`Arm::time_derivative`] for `L` throws at once; `dfdt` must arrive zeroed.
             #[inline]
-            pub fn time_derivative_lanes<const L: usize>(&self, t: F64s<L>, y: &[F64s<L>; DIM], ph: &[MusclePhaseLanes<L>; N_MUSCLES], dfdt: &mut [F64s<L>; DIM]) {
+            pub fn time_derivative_lanes<const L: usize>(&self, t: &[f64; L], y: &[[f64; L]; DIM], ph: &[MusclePhaseLanes<L>; N_MUSCLES], dfdt: &mut [[f64; L]; DIM]) {
                 let (p, d) = (&self.p, &self.d);
-                *dfdt = [F64s::<L>::splat(0.0); DIM];
+                let t = F64s(*t);
+                let y: [F64s<L>; DIM] = std::array::from_fn(|k| F64s(y[k]));
                 #unused_t
                 #dt_lanes_lets
                 #(#dt_lanes_assign)*
-            }
-
-            /// f, ∂f/∂y and ∂f/∂t for `L` throws in one pass: what a Rosenbrock step
-            /// needs at its start, for less than the three calls cost apart.
-            #[inline]
-            pub fn derivatives_lanes<const L: usize>(&self, t: F64s<L>, y: &[F64s<L>; DIM], ph: &[MusclePhaseLanes<L>; N_MUSCLES], dy: &mut [F64s<L>; DIM], jac: &mut [F64s<L>; DIM * DIM], dfdt: &mut [F64s<L>; DIM]) {
-                let (p, d) = (&self.p, &self.d);
-                *jac = [F64s::<L>::splat(0.0); DIM * DIM];
-                *dfdt = [F64s::<L>::splat(0.0); DIM];
-                #all3_lets
-                #(#all3_assign)*
             }
 
             /// Muscle and joint quantities at (t, y).
@@ -828,6 +806,17 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
                 let (p, d) = (&self.p, &self.d);
                 #tq_lets
                 [#(#o_tq),*]
+            }
+
+            /// [`Arm::muscle_torques`] at `L` instants (or throws) at once:
+            /// `torque_nm[m][l]` (N·m) at (t[l], y[·][l]) with the phases of lane l.
+            #[inline]
+            pub fn muscle_torques_lanes<const L: usize>(&self, t: &[f64; L], y: &[[f64; L]; DIM], ph: &[MusclePhaseLanes<L>; N_MUSCLES], torque_nm: &mut [[f64; L]; N_MUSCLES]) {
+                let (p, d) = (&self.p, &self.d);
+                let t = F64s(*t);
+                let y: [F64s<L>; DIM] = std::array::from_fn(|k| F64s(y[k]));
+                #tq_lanes_lets
+                #(#tq_lanes_assign)*
             }
 
             /// (kinetic, potential) energy of the chain (J); potential is zero at

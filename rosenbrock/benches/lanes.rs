@@ -219,10 +219,13 @@ fn bench(c: &mut Criterion) {
             };
             eprintln!(
                 "{name}: {steps} accepted steps in {TASKS} tasks; L = {l}: {} lane-wide f \
-                 calls serving {} lane evaluations (utilisation {:.3}), {} J calls, {} attempts",
+                 and {} f+J+∂f/∂t calls serving {} lane f evaluations (utilisation {:.3}), \
+                 {} J calls, {} attempts",
                 report.rhs_calls,
+                report.derivatives_calls,
                 report.rhs_lane_evals,
-                report.rhs_lane_evals as f64 / (l * report.rhs_calls) as f64,
+                report.rhs_lane_evals as f64
+                    / (l * (report.rhs_calls + report.derivatives_calls)) as f64,
                 report.jacobian_calls,
                 report.attempts
             );

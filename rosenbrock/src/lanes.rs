@@ -30,18 +30,25 @@
 //! is a small state machine that runs the scalar control flow until it needs an
 //! evaluation. A lane then waits for one of three *phases*:
 //!
-//! 1. **eval** — one f value at a lane-chosen point: f(t, y) at the start of a step,
-//!    the probe f(t + h₀, y + h₀ f₀) of Hairer's starting-step heuristic (once per
-//!    piece), or f(t + h, y₁) for cubic Hermite dense output (ROS3P);
-//! 2. **jac** — J and ∂f/∂t at (t, y);
+//! 1. **eval** — one f value at a lane-chosen point: the probe f(t + h₀, y + h₀ f₀) of
+//!    Hairer's starting-step heuristic (once per piece), or f(t + h, y₁) for cubic
+//!    Hermite dense output (ROS3P);
+//! 2. **jac** — J and ∂f/∂t at (t, y), and f(t, y) with them for the lanes that need it
+//!    (the start of every piece, and of every step whose f₀ is not known from FSAL or
+//!    Hermite output): one [`LaneSystem::derivatives`] call when some lane needs f (a
+//!    lane needing only J and ∂f/∂t shares it and ignores its f), else
+//!    [`LaneSystem::jacobian`] and [`LaneSystem::time_derivative`];
 //! 3. **attempt** — factorise `I/(hγ) − J` with the lane's own h and run all stages
 //!    (one lane-wide f call per stage), giving y₁ and the error estimate.
 //!
 //! The driver always runs the lowest-numbered phase some lane waits for, with every lane
 //! waiting for it taking part, and then lets those lanes continue. So all active lanes
 //! are in every attempt (a lane that just had a step rejected keeps its f₀ and J, as in
-//! the scalar solver, and simply skips the eval and jac phases), and the eval and jac
-//! phases of the usual step (f₀ invalid after an accepted step) are shared by all lanes.
+//! the scalar solver, and simply skips the eval and jac phases), and the usual step's
+//! f₀, J and ∂f/∂t (all invalid after an accepted step) are one `derivatives` call
+//! shared by all lanes, which a generated model evaluates for much less than separate
+//! f, J and ∂f/∂t calls. Per-task [`Stats`] still count one f, one J and one ∂f/∂t
+//! evaluation for it, as the scalar solver does.
 //! Only a lane starting a piece costs an extra lane-wide call (its probe) that the others
 //! sit out. Lanes that do not take part in a call get a copy of a participant's input,
 //! and their output is discarded (or, for J and ∂f/∂t, not copied into their storage).
@@ -132,6 +139,32 @@ pub trait LaneSystem<const N: usize, const L: usize> {
     /// default). Arrives zeroed. Never called when [`LaneSystem::is_autonomous`].
     fn time_derivative(&self, t: &[f64; L], y: &[[f64; L]; N], dfdt: &mut [[f64; L]; N]);
 
+    /// f, ∂f/∂y and ∂f/∂t at the same (t, y), all lanes: what a step needs at its start.
+    /// The default calls `rhs`, `jacobian` and `time_derivative`; a system that can share
+    /// work between them overrides it. `jac` and `dfdt` arrive zeroed.
+    ///
+    /// The driver calls this whenever lanes need f(t, y) and then J and ∂f/∂t at that
+    /// same point (the start of a step that has no FSAL value, and of every piece), and
+    /// the separate functions otherwise. An override must therefore give, lane by lane,
+    /// bitwise the values `rhs`, `jacobian` and `time_derivative` give, else a task's
+    /// result would depend on which of them served it. When
+    /// [`LaneSystem::is_autonomous`], `dfdt` is not used (the default leaves it zero,
+    /// keeping the promise that `time_derivative` is then never called).
+    fn derivatives(
+        &self,
+        t: &[f64; L],
+        y: &[[f64; L]; N],
+        dy: &mut [[f64; L]; N],
+        jac: &mut [[[f64; L]; N]; N],
+        dfdt: &mut [[f64; L]; N],
+    ) {
+        self.rhs(t, y, dy);
+        self.jacobian(t, y, jac);
+        if !self.is_autonomous() {
+            self.time_derivative(t, y, dfdt);
+        }
+    }
+
     /// True when f does not depend on t (as [`crate::System::is_autonomous`]).
     fn is_autonomous(&self) -> bool {
         false
@@ -172,15 +205,26 @@ pub trait LaneSystem<const N: usize, const L: usize> {
 pub struct LaneStats {
     /// Tasks loaded (including invalid ones).
     pub tasks: usize,
-    /// Lane-wide calls of [`LaneSystem::rhs`].
+    /// Lane-wide calls of [`LaneSystem::rhs`] by the driver (stages, starting-step
+    /// probes, Hermite output, and f(t, y) where J is still valid).
     pub rhs_calls: usize,
-    /// Lanes served by those calls, summed: equals the sum of the tasks'
-    /// `Stats::rhs_evals`. `rhs_lane_evals / (L · rhs_calls)` is the lane utilisation.
+    /// Lanes served an f value by those calls and by [`LaneSystem::derivatives`],
+    /// summed: equals the sum of the tasks' `Stats::rhs_evals`.
+    /// `rhs_lane_evals / (L · (rhs_calls + derivatives_calls))` is the lane utilisation.
     pub rhs_lane_evals: usize,
-    /// Lane-wide calls of [`LaneSystem::jacobian`].
+    /// Lane-wide calls of [`LaneSystem::jacobian`] by the driver (lanes that need J and
+    /// ∂f/∂t but not f, none of them with a lane that needs all three).
     pub jacobian_calls: usize,
-    /// Lane-wide calls of [`LaneSystem::time_derivative`].
+    /// Lane-wide calls of [`LaneSystem::time_derivative`] by the driver (as
+    /// `jacobian_calls`, for a non-autonomous system).
     pub time_derivative_calls: usize,
+    /// Lane-wide calls of [`LaneSystem::derivatives`]: the f, J and ∂f/∂t at the start
+    /// of the usual step. Calls the default makes from inside it are not counted in
+    /// the three counters above.
+    pub derivatives_calls: usize,
+    /// Lanes served f, J and ∂f/∂t together by those calls, summed (lanes that only
+    /// needed J and ∂f/∂t and shared such a call are not counted).
+    pub derivatives_lane_evals: usize,
     /// Attempt phases (lane-wide factorisation plus stages).
     pub attempts: usize,
     /// Lane factorisations that used the dense LU fallback (structure broken in the
@@ -201,7 +245,9 @@ enum Wait {
     Probe,
     /// Eval phase: f(t_new, y_new) for Hermite dense output.
     Hermite,
-    /// Jac phase.
+    /// Jac phase: f, J and ∂f/∂t at (t, y), by one `derivatives` call.
+    Derivs,
+    /// Jac phase: J and ∂f/∂t at (t, y) (f₀ is valid).
     Jac,
     /// Attempt phase.
     Attempt,
@@ -332,9 +378,10 @@ where
     d_inv: V<N, L>,
     /// G = J_zq·h' + J_zv, `g[k][c][l]`.
     g: [[[f64; L]; Q]; N],
-    /// LU of the complement, `s_lu[r][c][l]`, and each lane's row permutation.
+    /// LU of the complement, `s_lu[r][c][l]`, and each lane's row permutation,
+    /// `perm[i][l]` (lane-major, so that `solve` permutes by lane-wide selects).
     s_lu: [[[f64; L]; Q]; Q],
-    perm: [[usize; Q]; L],
+    perm: [[usize; L]; Q],
     /// Lanes solved by the dense LU (structure fails or shift < 1), and their LUs.
     dense: [bool; L],
     dense_lu: [Option<LU<f64, Const<N>, Const<N>>>; L],
@@ -347,11 +394,9 @@ where
     Const<N>: DimMin<Const<N>, Output = Const<N>>,
 {
     fn new() -> Self {
-        let mut perm = [[0usize; Q]; L];
-        for p in perm.iter_mut() {
-            for (i, v) in p.iter_mut().enumerate() {
-                *v = i;
-            }
+        let mut perm = [[0usize; L]; Q];
+        for (i, p) in perm.iter_mut().enumerate() {
+            *p = [i; L];
         }
         LaneBlocks {
             shift: [1.0; L],
@@ -421,31 +466,42 @@ where
             self.hp[l] = 1.0 / shift[l];
         }
         let hp = self.hp;
+        // Row by row through locals, with opaque row counts (as in `axpy_lanes`): fully
+        // unrolled, the SLP vectoriser packed equal lanes of different rows (shared
+        // factors) into gathers and broadcasts; one row per iteration is packed `ymm`
+        // arithmetic over the lanes. Same operations in the same order per lane.
         let mut d_bad = [false; L];
-        for k in 2 * Q..N {
-            let jkk = &jac[k][k];
+        let internal = std::hint::black_box(N - 2 * Q);
+        for k in (2 * Q..N).take(internal) {
+            let jkk = jac[k][k];
+            let mut di = [0.0; L];
             for l in 0..L {
                 let d = shift[l] - jkk[l];
                 d_bad[l] |= !(d.is_finite() && d != 0.0);
-                self.d_inv[k][l] = 1.0 / d;
+                di[l] = 1.0 / d;
             }
+            self.d_inv[k] = di;
             for c in 0..Q {
-                let (jq, jv) = (&jac[c][k], &jac[Q + c][k]);
+                let (jq, jv) = (jac[c][k], jac[Q + c][k]);
+                let mut g = [0.0; L];
                 for l in 0..L {
-                    self.g[k][c][l] = jq[l] * hp[l] + jv[l];
+                    g[l] = jq[l] * hp[l] + jv[l];
                 }
+                self.g[k][c] = g;
             }
         }
+        // J_vz·D⁻¹ per row of S, then each entry's sum over the internal states.
         let mut s = [[[0.0; L]; Q]; Q];
-        for r in 0..Q {
+        let rows = std::hint::black_box(Q);
+        for r in (0..Q).take(rows) {
             for c in 0..Q {
-                let (jvv, jvq) = (&jac[Q + c][Q + r], &jac[c][Q + r]);
+                let (jvv, jvq) = (jac[Q + c][Q + r], jac[c][Q + r]);
                 let mut x = [0.0; L];
                 for l in 0..L {
                     x[l] = -jvv[l] - jvq[l] * hp[l];
                 }
-                for k in 2 * Q..N {
-                    let (jvz, di, g) = (&jac[k][Q + r], &self.d_inv[k], &self.g[k][c]);
+                for k in (2 * Q..N).take(internal) {
+                    let (jvz, di, g) = (jac[k][Q + r], self.d_inv[k], self.g[k][c]);
                     for l in 0..L {
                         x[l] -= jvz[l] * di[l] * g[l];
                     }
@@ -480,7 +536,9 @@ where
                             self.s_lu[r][c][l] = lu[r][c];
                         }
                     }
-                    self.perm[l] = perm;
+                    for (i, &p) in perm.iter().enumerate() {
+                        self.perm[i][l] = p;
+                    }
                 }
                 None => singular[l] = true,
             }
@@ -502,84 +560,7 @@ where
             }
         }
         if self.any_structured {
-            let hp = &self.hp;
-            let mut r1 = [[0.0; L]; Q];
-            for i in 0..Q {
-                for l in 0..L {
-                    r1[i][l] = rhs[i][l] * hp[l];
-                }
-            }
-            let mut q = [[0.0; L]; N];
-            for k in 2 * Q..N {
-                let mut x = rhs[k];
-                for c in 0..Q {
-                    let j = &jac[c][k];
-                    for l in 0..L {
-                        x[l] += j[l] * r1[c][l];
-                    }
-                }
-                for l in 0..L {
-                    q[k][l] = x[l] * self.d_inv[k][l];
-                }
-            }
-            let mut b = [[0.0; L]; Q];
-            for r in 0..Q {
-                let mut x = rhs[Q + r];
-                for c in 0..Q {
-                    let j = &jac[c][Q + r];
-                    for l in 0..L {
-                        x[l] += j[l] * r1[c][l];
-                    }
-                }
-                for k in 2 * Q..N {
-                    let j = &jac[k][Q + r];
-                    for l in 0..L {
-                        x[l] += j[l] * q[k][l];
-                    }
-                }
-                b[r] = x;
-            }
-            let mut x = [[0.0; L]; Q];
-            for l in 0..L {
-                let p = &self.perm[l];
-                for i in 0..Q {
-                    x[i][l] = b[p[i]][l];
-                }
-            }
-            for i in 0..Q {
-                for c in 0..i {
-                    for l in 0..L {
-                        x[i][l] -= self.s_lu[i][c][l] * x[c][l];
-                    }
-                }
-            }
-            for i in (0..Q).rev() {
-                for c in i + 1..Q {
-                    for l in 0..L {
-                        x[i][l] -= self.s_lu[i][c][l] * x[c][l];
-                    }
-                }
-                for l in 0..L {
-                    x[i][l] /= self.s_lu[i][i][l];
-                }
-            }
-            for i in 0..Q {
-                for l in 0..L {
-                    rhs[i][l] = r1[i][l] + x[i][l] * hp[l];
-                    rhs[Q + i][l] = x[i][l];
-                }
-            }
-            for k in 2 * Q..N {
-                let mut gb = [0.0; L];
-                for c in 0..Q {
-                    for l in 0..L {
-                        gb[l] += self.g[k][c][l] * x[c][l];
-                    }
-                }
-                for l in 0..L {
-                    rhs[k][l] = q[k][l] + self.d_inv[k][l] * gb[l];
-                }
-            }
+            self.solve_structured(jac, rhs);
         }
         if any_dense {
             for l in 0..L {
@@ -593,6 +574,118 @@ where
                     rhs[k][l] = saved[l][k];
                 }
             }
+        }
+    }
+
+    /// The structured solve of `MechanicalBlocks::solve` in every lane.
+    ///
+    /// Rows are loaded into locals and the row loops run to opaque counts, as in
+    /// `axpy_lanes`: unrolled, LLVM paired equal lanes of different rows (they share
+    /// `r1[c][l]`, `q[k][l]`, `x[c][l]`) into masked gathers and broadcasts. Every lane
+    /// does the operations of the scalar solve in its order.
+    #[inline]
+    fn solve_structured(&self, jac: &[[[f64; L]; N]; N], rhs: &mut V<N, L>) {
+        let hp = self.hp;
+        let internal = std::hint::black_box(N - 2 * Q);
+        let mut r1 = [[0.0; L]; Q];
+        for i in 0..Q {
+            let ri = rhs[i];
+            for l in 0..L {
+                r1[i][l] = ri[l] * hp[l];
+            }
+        }
+        let mut q = [[0.0; L]; N];
+        for k in (2 * Q..N).take(internal) {
+            let mut x = rhs[k];
+            for c in 0..Q {
+                let (j, rc) = (jac[c][k], r1[c]);
+                for l in 0..L {
+                    x[l] += j[l] * rc[l];
+                }
+            }
+            let di = self.d_inv[k];
+            for l in 0..L {
+                x[l] *= di[l];
+            }
+            q[k] = x;
+        }
+        let mut b = [[0.0; L]; Q];
+        let rows = std::hint::black_box(Q);
+        for r in (0..Q).take(rows) {
+            let mut x = rhs[Q + r];
+            for c in 0..Q {
+                let (j, rc) = (jac[c][Q + r], r1[c]);
+                for l in 0..L {
+                    x[l] += j[l] * rc[l];
+                }
+            }
+            for k in (2 * Q..N).take(internal) {
+                let (j, qk) = (jac[k][Q + r], q[k]);
+                for l in 0..L {
+                    x[l] += j[l] * qk[l];
+                }
+            }
+            b[r] = x;
+        }
+        // x[i] = b[perm[i]] per lane, as selects.
+        let mut x = [[0.0; L]; Q];
+        for i in 0..Q {
+            let p = self.perm[i];
+            let mut xi = b[Q - 1];
+            for (r, br) in b.iter().enumerate().take(Q - 1) {
+                for l in 0..L {
+                    xi[l] = if p[l] == r { br[l] } else { xi[l] };
+                }
+            }
+            x[i] = xi;
+        }
+        for i in 0..Q {
+            let mut xi = x[i];
+            for c in 0..i {
+                let (s, xc) = (self.s_lu[i][c], x[c]);
+                for l in 0..L {
+                    xi[l] -= s[l] * xc[l];
+                }
+            }
+            x[i] = xi;
+        }
+        for i in (0..Q).rev() {
+            let mut xi = x[i];
+            for c in i + 1..Q {
+                let (s, xc) = (self.s_lu[i][c], x[c]);
+                for l in 0..L {
+                    xi[l] -= s[l] * xc[l];
+                }
+            }
+            let d = self.s_lu[i][i];
+            for l in 0..L {
+                xi[l] /= d[l];
+            }
+            x[i] = xi;
+        }
+        for i in 0..Q {
+            let (r, xi) = (r1[i], x[i]);
+            let mut a = [0.0; L];
+            for l in 0..L {
+                a[l] = r[l] + xi[l] * hp[l];
+            }
+            rhs[i] = a;
+            rhs[Q + i] = xi;
+        }
+        for k in (2 * Q..N).take(internal) {
+            let mut gb = [0.0; L];
+            for c in 0..Q {
+                let (g, xc) = (self.g[k][c], x[c]);
+                for l in 0..L {
+                    gb[l] += g[l] * xc[l];
+                }
+            }
+            let (qk, di) = (q[k], self.d_inv[k]);
+            let mut z = [0.0; L];
+            for l in 0..L {
+                z[l] = qk[l] + di[l] * gb[l];
+            }
+            rhs[k] = z;
         }
     }
 }
@@ -723,6 +816,93 @@ fn mirror<const N: usize, const L: usize>(
     }
 }
 
+// The lane-wide `y += a · x` of the stage assembly, the solution, the error estimate and
+// the dense output. Functions of their own because `y` and `x` are then references the
+// compiler knows not to overlap, so the lane loop vectorises; written inline in
+// `attempt_phase`, where both point into the one workspace, it stayed scalar. Rust never
+// contracts `a * b + c` into a fused multiply-add, so every lane still rounds exactly as
+// the scalar `y[k] += a * x[k]`.
+
+/// `y += a · x`, one coefficient for all lanes.
+#[inline]
+fn axpy<const N: usize, const L: usize>(y: &mut V<N, L>, a: f64, x: &V<N, L>) {
+    for (yk, xk) in y.iter_mut().zip(x) {
+        for l in 0..L {
+            yk[l] += a * xk[l];
+        }
+    }
+}
+
+/// `y += a · x` with a coefficient per lane.
+///
+/// The row count goes through `black_box`: with all `N × L` updates unrolled, LLVM's
+/// SLP vectoriser pairs equal lanes of different rows (they share `a[l]`) and emits a
+/// shuffle-heavy mix of scalar and 128-bit code; one row per opaque loop iteration
+/// becomes two `ymm` (or one `zmm`) multiply-adds per row at L = 8.
+#[inline]
+fn axpy_lanes<const N: usize, const L: usize>(y: &mut V<N, L>, a: &[f64; L], x: &V<N, L>) {
+    let rows = std::hint::black_box(N);
+    for (yk, xk) in y.iter_mut().zip(x).take(rows) {
+        // Rows through locals: once inlined, `y` and `x` may point into the same
+        // workspace for all the compiler knows, and it must not reorder the stores.
+        let (mut r, xr) = (*yk, *xk);
+        for l in 0..L {
+            r[l] += a[l] * xr[l];
+        }
+        *yk = r;
+    }
+}
+
+/// `y += a · x` in the lanes where `a` is nonzero; the others keep `y` (as the scalar
+/// code, which skips a zero coefficient, and `0 · ∞` would otherwise give NaN).
+#[inline]
+fn axpy_lanes_nonzero<const N: usize, const L: usize>(y: &mut V<N, L>, a: &[f64; L], x: &V<N, L>) {
+    // Opaque row count: as in `axpy_lanes`.
+    let rows = std::hint::black_box(N);
+    for (yk, xk) in y.iter_mut().zip(x).take(rows) {
+        let (mut r, xr) = (*yk, *xk);
+        for l in 0..L {
+            let s = r[l] + a[l] * xr[l];
+            r[l] = if a[l] != 0.0 { s } else { r[l] };
+        }
+        *yk = r;
+    }
+}
+
+/// `dst[k][l] = src[k][l]` in the lanes of `take`, row by row (lane-wide blends; lane by
+/// lane, the strided copies became gathers and scatters).
+#[inline]
+fn select_lanes<const N: usize, const L: usize>(
+    dst: &mut V<N, L>,
+    src: &V<N, L>,
+    take: &[bool; L],
+) {
+    // Opaque row count: as in `axpy_lanes`.
+    let rows = std::hint::black_box(N);
+    for (d, s) in dst.iter_mut().zip(src).take(rows) {
+        let (mut r, sr) = (*d, *s);
+        for l in 0..L {
+            r[l] = if take[l] { sr[l] } else { r[l] };
+        }
+        *d = r;
+    }
+}
+
+/// `finite[l] && every v[k][l] is finite`. Sums `x − x` per lane (exactly +0 for a
+/// finite x, NaN for ±∞ and NaN, and NaN stays NaN), so the scan is lane-wide adds.
+#[inline]
+#[allow(clippy::eq_op)] // x − x is the test
+fn and_finite<const N: usize, const L: usize>(finite: [bool; L], v: &V<N, L>) -> [bool; L] {
+    let mut acc = [0.0; L];
+    for row in v {
+        let r = *row;
+        for l in 0..L {
+            acc[l] += r[l] - r[l];
+        }
+    }
+    std::array::from_fn(|l| finite[l] && acc[l] == 0.0)
+}
+
 fn all_finite<const N: usize, const L: usize>(v: &V<N, L>, l: usize) -> bool {
     (0..N).all(|k| v[k][l].is_finite())
 }
@@ -808,7 +988,7 @@ impl Rosenbrock {
             let (mut eval, mut jac, mut attempt) = (false, false, false);
             for lane in &d.lanes {
                 eval |= lane.wait.is_eval();
-                jac |= lane.wait == Wait::Jac;
+                jac |= matches!(lane.wait, Wait::Derivs | Wait::Jac);
                 attempt |= lane.wait == Wait::Attempt;
             }
             if eval {
@@ -979,7 +1159,14 @@ where
     fn prepare(&mut self, l: usize) -> Go {
         let lane = &mut self.lanes[l];
         if !lane.f0_valid {
-            return self.block(l, Wait::F0);
+            // f₀ and J always go invalid together (accept, piece start), so this is
+            // one combined evaluation; the F0 wait is kept for a valid J nonetheless.
+            let wait = if lane.jac_valid {
+                Wait::F0
+            } else {
+                Wait::Derivs
+            };
+            return self.block(l, wait);
         }
         if !lane.jac_valid {
             return self.block(l, Wait::Jac);
@@ -1000,6 +1187,15 @@ where
         }
         self.lanes[l].f0_valid = true;
         Go::Prepare
+    }
+
+    /// f₀, J and ∂f/∂t from one `derivatives` call: counted and checked in the order
+    /// of `Run::prepare` (which would not have evaluated J after a non-finite f₀).
+    fn on_derivs(&mut self, l: usize) -> Go {
+        match self.on_f0(l) {
+            Go::Prepare => self.on_jac(l),
+            failed => failed,
+        }
     }
 
     fn on_jac(&mut self, l: usize) -> Go {
@@ -1235,11 +1431,7 @@ where
                             for (j, uj) in w.u.iter().enumerate().take(tab.stages) {
                                 let c = coef[r][j];
                                 if c != 0.0 {
-                                    for k in 0..N {
-                                        for l in 0..L {
-                                            q[k][l] += c * uj[k][l];
-                                        }
-                                    }
+                                    axpy(q, c, uj);
                                 }
                             }
                         }
@@ -1407,21 +1599,51 @@ where
         }
     }
 
-    /// J and ∂f/∂t for every lane waiting for them.
+    /// J and ∂f/∂t for every lane waiting for them, with f for the lanes that need it
+    /// too: one `derivatives` call if some lane needs f (lanes needing J and ∂f/∂t alone
+    /// share it and ignore its f), else `jacobian` and `time_derivative`.
     fn jac_phase(&mut self) {
-        let part: [bool; L] = std::array::from_fn(|l| self.lanes[l].wait == Wait::Jac);
+        let waits: [Wait; L] = std::array::from_fn(|l| self.lanes[l].wait);
+        let part: [bool; L] = std::array::from_fn(|l| matches!(waits[l], Wait::Derivs | Wait::Jac));
+        let with_f: [bool; L] = std::array::from_fn(|l| waits[l] == Wait::Derivs);
+        let combined = with_f.iter().any(|&d| d);
         let autonomous = self.autonomous;
-        self.report.jacobian_calls += 1;
-        if !autonomous {
-            self.report.time_derivative_calls += 1;
+        if combined {
+            let served = with_f.iter().filter(|&&d| d).count();
+            self.report.derivatives_calls += 1;
+            self.report.derivatives_lane_evals += served;
+            self.report.rhs_lane_evals += served;
+        } else {
+            self.report.jacobian_calls += 1;
+            if !autonomous {
+                self.report.time_derivative_calls += 1;
+            }
         }
         let w = &mut *self.w;
         if part.iter().all(|&p| p) {
+            // The usual case: every lane at its own (t, y), straight into its storage
+            // (f into f₀ only when every lane wants it). Zeroed here, and only here.
             w.jac = [[[0.0; L]; N]; N];
-            self.system.jacobian(&w.t, &w.y, &mut w.jac);
-            if !autonomous {
+            if combined {
                 w.ft = [[0.0; L]; N];
-                self.system.time_derivative(&w.t, &w.y, &mut w.ft);
+                if with_f.iter().all(|&d| d) {
+                    self.system
+                        .derivatives(&w.t, &w.y, &mut w.f0, &mut w.jac, &mut w.ft);
+                } else {
+                    self.system
+                        .derivatives(&w.t, &w.y, &mut w.f_eval, &mut w.jac, &mut w.ft);
+                    for l in 0..L {
+                        if with_f[l] {
+                            copy_lane(&mut w.f0, &w.f_eval, l);
+                        }
+                    }
+                }
+            } else {
+                self.system.jacobian(&w.t, &w.y, &mut w.jac);
+                if !autonomous {
+                    w.ft = [[0.0; L]; N];
+                    self.system.time_derivative(&w.t, &w.y, &mut w.ft);
+                }
             }
         } else {
             // Lanes with a valid J keep it: evaluate into scratch, copy the participants.
@@ -1430,42 +1652,41 @@ where
             w.y_eval = w.y;
             mirror(&mut w.t_eval, &mut w.y_eval, &part, first);
             w.jac_tmp = [[[0.0; L]; N]; N];
-            self.system.jacobian(&w.t_eval, &w.y_eval, &mut w.jac_tmp);
-            if !autonomous {
-                w.ft_tmp = [[0.0; L]; N];
-                self.system
-                    .time_derivative(&w.t_eval, &w.y_eval, &mut w.ft_tmp);
-            }
-            for l in 0..L {
-                if part[l] {
-                    for j in 0..N {
-                        copy_lane(&mut w.jac[j], &w.jac_tmp[j], l);
-                    }
-                    copy_lane(&mut w.ft, &w.ft_tmp, l);
+            w.ft_tmp = [[0.0; L]; N];
+            if combined {
+                self.system.derivatives(
+                    &w.t_eval,
+                    &w.y_eval,
+                    &mut w.f_eval,
+                    &mut w.jac_tmp,
+                    &mut w.ft_tmp,
+                );
+            } else {
+                self.system.jacobian(&w.t_eval, &w.y_eval, &mut w.jac_tmp);
+                if !autonomous {
+                    self.system
+                        .time_derivative(&w.t_eval, &w.y_eval, &mut w.ft_tmp);
                 }
             }
+            for (dst, src) in w.jac.iter_mut().zip(&w.jac_tmp) {
+                select_lanes(dst, src, &part);
+            }
+            select_lanes(&mut w.ft, &w.ft_tmp, &part);
+            select_lanes(&mut w.f0, &w.f_eval, &with_f);
         }
         let mut jac_finite = [true; L];
         for col in &w.jac {
-            for row in col {
-                for l in 0..L {
-                    jac_finite[l] &= row[l].is_finite();
-                }
-            }
-        }
-        let mut ft_finite = [true; L];
-        for row in &w.ft {
-            for l in 0..L {
-                ft_finite[l] &= row[l].is_finite();
-            }
+            jac_finite = and_finite(jac_finite, col);
         }
         w.jac_finite = jac_finite;
-        w.ft_finite = ft_finite;
+        w.ft_finite = and_finite([true; L], &w.ft);
         for l in 0..L {
-            if part[l] {
-                let go = self.on_jac(l);
-                self.run_lane(l, go);
-            }
+            let go = match waits[l] {
+                Wait::Derivs => self.on_derivs(l),
+                Wait::Jac => self.on_jac(l),
+                _ => continue,
+            };
+            self.run_lane(l, go);
         }
     }
 
@@ -1505,12 +1726,7 @@ where
                     for j in 0..i {
                         let a = tab.a[i][j];
                         if a != 0.0 {
-                            let uj = &w.u[j];
-                            for k in 0..N {
-                                for l in 0..L {
-                                    w.y_stage[k][l] += a * uj[k][l];
-                                }
-                            }
+                            axpy(&mut w.y_stage, a, &w.u[j]);
                         }
                     }
                     for l in 0..L {
@@ -1530,29 +1746,16 @@ where
                     }
                     let c: [f64; L] = std::array::from_fn(|l| cm / h[l]);
                     if c.iter().all(|&c| c != 0.0) {
-                        for k in 0..N {
-                            for l in 0..L {
-                                ui[k][l] += c[l] * uj[k][l];
-                            }
-                        }
+                        axpy_lanes(ui, &c, uj);
                     } else {
                         // The scalar code skips the update where cm / h is zero (h so
                         // long that it underflows).
-                        for k in 0..N {
-                            for l in 0..L {
-                                let x = ui[k][l] + c[l] * uj[k][l];
-                                ui[k][l] = if c[l] != 0.0 { x } else { ui[k][l] };
-                            }
-                        }
+                        axpy_lanes_nonzero(ui, &c, uj);
                     }
                 }
                 if use_ft && tab.d[i] != 0.0 {
                     let hd: [f64; L] = std::array::from_fn(|l| h[l] * tab.d[i]);
-                    for k in 0..N {
-                        for l in 0..L {
-                            ui[k][l] += hd[l] * w.ft[k][l];
-                        }
-                    }
+                    axpy_lanes(ui, &hd, &w.ft);
                 }
                 w.lin.solve(&w.jac, ui, &ok);
             }
@@ -1563,12 +1766,7 @@ where
                 for j in 0..stages {
                     let m = tab.m[j];
                     if m != 0.0 {
-                        let uj = &w.u[j];
-                        for k in 0..N {
-                            for l in 0..L {
-                                w.y_new[k][l] += m * uj[k][l];
-                            }
-                        }
+                        axpy(&mut w.y_new, m, &w.u[j]);
                     }
                 }
             }
@@ -1581,12 +1779,7 @@ where
                 for j in 0..tab.stages {
                     let e = tab.e[j];
                     if e != 0.0 {
-                        let uj = &w.u[j];
-                        for k in 0..N {
-                            for l in 0..L {
-                                w.err[k][l] += e * uj[k][l];
-                            }
-                        }
+                        axpy(&mut w.err, e, &w.u[j]);
                     }
                 }
                 let mut sum = [0.0; L];

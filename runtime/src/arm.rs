@@ -40,6 +40,27 @@ pub trait ArmDynamics {
             *m = o.torque_nm;
         }
     }
+    /// [`ArmDynamics::muscle_torques`] at many instants: at `times[k]` (s), state
+    /// `states[k * dim..(k + 1) * dim]` and phases `phases[k]`, the torques go to
+    /// `torque_nm[k * n_muscles..(k + 1) * n_muscles]`. The generated arm evaluates
+    /// them in SIMD lanes, bit for bit as one at a time.
+    fn muscle_torques_at(
+        &self,
+        times: &[f64],
+        states: &[f64],
+        phases: &[&[MusclePhase]],
+        torque_nm: &mut [f64],
+    ) {
+        let (dim, nm) = (self.dim(), self.n_muscles());
+        for (k, &t) in times.iter().enumerate() {
+            self.muscle_torques(
+                t,
+                &states[k * dim..(k + 1) * dim],
+                phases[k],
+                &mut torque_nm[k * nm..(k + 1) * nm],
+            );
+        }
+    }
 }
 
 /// One muscle at one instant. Torques are in the muscle's action frame (positive pulls

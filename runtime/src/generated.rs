@@ -78,6 +78,33 @@ macro_rules! generated_model {
                     let m = Arm::muscle_torques(self, t, y.try_into().unwrap(), ph.try_into().unwrap());
                     torque_nm.copy_from_slice(&m);
                 }
+                fn muscle_torques_at(
+                    &self,
+                    times: &[f64],
+                    states: &[f64],
+                    phases: &[&[super::MusclePhase]],
+                    torque_nm: &mut [f64],
+                ) {
+                    const L: usize = crate::lane_throws::LANES;
+                    for (c, chunk) in times.chunks(L).enumerate() {
+                        // A short last chunk repeats its last instant in the spare lanes.
+                        let k0 = c * L;
+                        let at = |l: usize| k0 + l.min(chunk.len() - 1);
+                        let t: [f64; L] = std::array::from_fn(|l| times[at(l)]);
+                        let y: [[f64; L]; DIM] =
+                            std::array::from_fn(|i| std::array::from_fn(|l| states[at(l) * DIM + i]));
+                        let ph: [MusclePhaseLanes<L>; N_MUSCLES] = std::array::from_fn(|m| {
+                            MusclePhaseLanes::from_fn(|l| &phases[at(l)][m])
+                        });
+                        let mut out = [[0.0; L]; N_MUSCLES];
+                        Arm::muscle_torques_lanes(self, &t, &y, &ph, &mut out);
+                        for l in 0..chunk.len() {
+                            for m in 0..N_MUSCLES {
+                                torque_nm[(k0 + l) * N_MUSCLES + m] = out[m][l];
+                            }
+                        }
+                    }
+                }
                 fn muscle_outputs(
                     &self,
                     t: f64,

@@ -2,6 +2,7 @@
 //! docs/model.md for any number of segments. x forward, y up (m); absolute angles φ from
 //! the vertical, positive toward +x.
 
+use lanes::F64s;
 use model_spec::Model;
 
 /// A 2-vector (m, m/s or m/s²).
@@ -69,6 +70,36 @@ impl Chain {
             phi += y[i];
             w += y[n + i];
             let l = if i == seg { r } else { self.length_m[i] };
+            // The lanes crate's sin_cos, as `ball_lanes` uses: the release found from
+            // many samples at once is the one found one sample at a time.
+            let (s, c) = lanes::sin_cos(phi);
+            p[0] += l * s;
+            p[1] += l * c;
+            v[0] += l * w * c;
+            v[1] -= l * w * s;
+        }
+        (p, v)
+    }
+
+    /// [`Chain::ball`] at `L` states at once (SIMD lanes), bit for bit: `y(k)` is state
+    /// component k in every lane. Returns (position, velocity) per lane.
+    #[inline]
+    pub fn ball_lanes<const L: usize>(
+        &self,
+        y: impl Fn(usize) -> F64s<L>,
+    ) -> ([F64s<L>; 2], [F64s<L>; 2]) {
+        let n = self.n();
+        let zero = F64s::splat(0.0);
+        let (mut p, mut v) = ([zero; 2], [zero; 2]);
+        let (mut phi, mut w) = (zero, zero);
+        for i in 0..n {
+            phi += y(i);
+            w += y(n + i);
+            let l = if i == n - 1 {
+                self.ball_m
+            } else {
+                self.length_m[i]
+            };
             let (s, c) = phi.sin_cos();
             p[0] += l * s;
             p[1] += l * c;
@@ -88,7 +119,7 @@ impl Chain {
             w += y[n + i];
             al += theta_ddot[i];
             let l = if i == seg { r } else { self.length_m[i] };
-            let (s, c) = phi.sin_cos();
+            let (s, c) = lanes::sin_cos(phi);
             // d/dt of l·φ̇·(cos φ, −sin φ)
             a[0] += l * (al * c - w * w * s);
             a[1] += l * (-al * s - w * w * c);

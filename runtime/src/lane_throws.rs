@@ -14,7 +14,6 @@
 //! [`crate::throw::simulate`]'s bit for bit when the scalar and lane functions compute the
 //! same floating-point values (tested in tests/lanes.rs).
 
-use lanes::F64s;
 use model_spec::Model;
 use rosenbrock::lanes::{LaneSystem, LaneTask};
 use rosenbrock::{IntegrationError, Rosenbrock, Stats};
@@ -49,10 +48,6 @@ struct ArmLanes<'a, const L: usize> {
     results: Vec<Option<Result<Throw, ThrowError>>>,
 }
 
-fn to_lanes<const L: usize, const N: usize>(x: &[[f64; L]; N]) -> [F64s<L>; N] {
-    std::array::from_fn(|k| F64s(x[k]))
-}
-
 impl<const L: usize> ArmLanes<'_, L> {
     fn set_phases(&mut self, lane: usize, piece: usize) {
         let throw = self.lanes[lane].as_ref().expect("lane holds a throw");
@@ -64,32 +59,15 @@ impl<const L: usize> ArmLanes<'_, L> {
 
 impl<const L: usize> LaneSystem<DIM, L> for ArmLanes<'_, L> {
     fn rhs(&self, t: &[f64; L], y: &[[f64; L]; DIM], dy: &mut [[f64; L]; DIM]) {
-        let mut out = [F64s::splat(0.0); DIM];
-        self.arm
-            .rhs_lanes(F64s(*t), &to_lanes(y), &self.phases, &mut out);
-        for k in 0..DIM {
-            dy[k] = out[k].0;
-        }
+        self.arm.rhs_lanes(t, y, &self.phases, dy);
     }
 
     fn jacobian(&self, t: &[f64; L], y: &[[f64; L]; DIM], jac: &mut [[[f64; L]; DIM]; DIM]) {
-        let mut out = [F64s::splat(0.0); DIM * DIM];
-        self.arm
-            .jacobian_lanes(F64s(*t), &to_lanes(y), &self.phases, &mut out);
-        for j in 0..DIM {
-            for i in 0..DIM {
-                jac[j][i] = out[i + j * DIM].0;
-            }
-        }
+        self.arm.jacobian_lanes(t, y, &self.phases, jac);
     }
 
     fn time_derivative(&self, t: &[f64; L], y: &[[f64; L]; DIM], dfdt: &mut [[f64; L]; DIM]) {
-        let mut out = [F64s::splat(0.0); DIM];
-        self.arm
-            .time_derivative_lanes(F64s(*t), &to_lanes(y), &self.phases, &mut out);
-        for k in 0..DIM {
-            dfdt[k] = out[k].0;
-        }
+        self.arm.time_derivative_lanes(t, y, &self.phases, dfdt);
     }
 
     fn breakpoints(&self, lane: usize) -> &[f64] {

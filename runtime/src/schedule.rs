@@ -56,22 +56,25 @@ pub struct MusclePhaseLanes<const L: usize> {
 }
 
 impl<const L: usize> Default for MusclePhaseLanes<L> {
+    /// Passive in every lane.
     fn default() -> Self {
-        let mut p = MusclePhaseLanes {
-            active: Mask::splat(false),
-            base: F64s::splat(0.0),
-            amp: F64s::splat(0.0),
-            t0_s: F64s::splat(0.0),
-            tau_s: F64s::splat(1.0),
-        };
-        for l in 0..L {
-            p.set_lane(l, &MusclePhase::PASSIVE);
-        }
-        p
+        Self::from_fn(|_| &MusclePhase::PASSIVE)
     }
 }
 
 impl<const L: usize> MusclePhaseLanes<L> {
+    /// Lane l holds `phase(l)`.
+    #[inline]
+    pub fn from_fn<'a>(phase: impl Fn(usize) -> &'a MusclePhase) -> Self {
+        MusclePhaseLanes {
+            active: Mask::from_array(std::array::from_fn(|l| phase(l).active)),
+            base: F64s(std::array::from_fn(|l| phase(l).base)),
+            amp: F64s(std::array::from_fn(|l| phase(l).amp)),
+            t0_s: F64s(std::array::from_fn(|l| phase(l).t0_s)),
+            tau_s: F64s(std::array::from_fn(|l| phase(l).tau_s)),
+        }
+    }
+
     /// Puts `phase` into lane `lane`.
     pub fn set_lane(&mut self, lane: usize, phase: &MusclePhase) {
         let mut active = self.active.to_array();

@@ -4,6 +4,7 @@
 //! greatest range; the throw is unacceptable if before (or at) release a joint passes a
 //! Table M3 angle limit or a muscle's torque passes its Table M3 limit.
 
+use lanes::F64s;
 use model_spec::Model;
 use rosenbrock::linalg::MechanicalBlocks;
 use rosenbrock::{IntegrationError, Rosenbrock};
@@ -288,16 +289,21 @@ pub fn evaluate_with<D: ArmDynamics>(
     let g = model.gravity_m_s2;
     let plane = model.landing_plane_below_shoulder_m;
 
-    // Release: the candidate sample of greatest range (the first, on ties).
+    // Release: the candidate sample of greatest range (the first, on ties). The ball's
+    // motion at 8 candidates at a time in SIMD lanes (`Chain::ball_lanes`, bit for bit
+    // as `Chain::ball`).
+    const L: usize = 8;
+    let candidates: Vec<usize> = (0..traj.len()).step_by(per).collect();
     let mut best = (0usize, f64::NEG_INFINITY);
-    let mut k = 0;
-    while k < traj.len() {
-        let (p, v) = chain.ball(traj.state(k));
-        let r = projectile_range(p, v, g, plane);
-        if r > best.1 {
-            best = (k, r);
+    for group in candidates.chunks(L) {
+        let at = |l: usize| group[l.min(group.len() - 1)];
+        let (p, v) = chain.ball_lanes::<L>(|i| F64s::from_fn(|l| traj.state(at(l))[i]));
+        for (l, &k) in group.iter().enumerate() {
+            let r = projectile_range([p[0][l], p[1][l]], [v[0][l], v[1][l]], g, plane);
+            if r > best.1 {
+                best = (k, r);
+            }
         }
-        k += per;
     }
     let (rk, range_m) = best;
     let last_candidate = ((traj.len() - 1) / per) * per;
@@ -325,12 +331,26 @@ pub fn evaluate_with<D: ArmDynamics>(
         }),
     };
     let nm = model.n_muscles();
-    let mut torque = vec![0.0; nm];
+    let dim = traj.dim;
+    // The torques at every release-grid sample up to release, in one call (SIMD lanes
+    // for the generated arm).
+    let grid: Vec<usize> = (0..=rk).step_by(per).collect();
+    let times: Vec<f64> = grid.iter().map(|&k| traj.times_s[k]).collect();
+    let mut states = Vec::with_capacity(grid.len() * dim);
+    for &k in &grid {
+        states.extend_from_slice(traj.state(k));
+    }
+    let phases: Vec<&[MusclePhase]> = times
+        .iter()
+        .map(|&t| pieces[crate::arm::piece_at(pieces, t)].muscles.as_slice())
+        .collect();
+    let mut torques = vec![0.0; grid.len() * nm];
+    dynamics.muscle_torques_at(&times, &states, &phases, &mut torques);
     let mut peak = vec![(0.0f64, 0.0f64); nm];
     // On the release grid only (every `per`-th sample), as the thesis checks its 1 ms
     // samples: a throw is judged the same whether or not finer samples were kept for
     // the analyses, so `throw` and `batch` agree.
-    for k in (0..=rk).step_by(per) {
+    for (g, &k) in grid.iter().enumerate() {
         let t = traj.times_s[k];
         let y = traj.state(k);
         for (j, s) in model.segments.iter().enumerate() {
@@ -341,8 +361,7 @@ pub fn evaluate_with<D: ArmDynamics>(
                 note(format!("{} max_angle_rad", s.joint.name), hi, t, y[j] - hi);
             }
         }
-        let phases = &pieces[crate::arm::piece_at(pieces, t)].muscles;
-        dynamics.muscle_torques(t, y, phases, &mut torque);
+        let torque = &torques[g * nm..(g + 1) * nm];
         for (i, mu) in model.muscles.iter().enumerate() {
             let m = torque[i].abs();
             if m > peak[i].0 {

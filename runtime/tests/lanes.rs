@@ -6,11 +6,13 @@ mod common;
 
 use model_spec::Model;
 use rosenbrock::{Method, Options, Rosenbrock};
-use runtime::generated::arm::Arm;
+use runtime::arm::ArmDynamics;
+use runtime::generated::arm::{Arm, DIM, N_MUSCLES};
 use runtime::lane_throws::{simulate_lanes, simulate_many};
+use runtime::schedule::{MusclePhase, MusclePhaseLanes};
 use runtime::throw::{simulate, Detail, Throw, ThrowError};
 
-use common::{bundled, Rng};
+use common::{bundled, random_phases, random_state, Rng};
 
 /// The bundled schedule with every activation time moved by up to ±20 ms.
 fn jittered(n: usize, seed: u64) -> Vec<Model> {
@@ -137,5 +139,132 @@ fn a_model_of_another_structure_is_refused_per_throw() {
     assert!(err.reason.contains("structure"), "{}", err.reason);
     for (k, i) in [(0, 0), (2, 1), (3, 2)] {
         assert_same(k, &out[k], &scalar(&models[i], &s));
+    }
+}
+
+/// Eight random (t, y, phases), one per lane, in the generated functions' layouts.
+struct Inputs {
+    t: [f64; 8],
+    y: [[f64; 8]; DIM],
+    ph: Vec<Vec<MusclePhase>>,
+    ph_lanes: [MusclePhaseLanes<8>; N_MUSCLES],
+}
+
+fn inputs(m: &Model, rng: &mut Rng) -> Inputs {
+    let mut t = [0.0; 8];
+    let mut y = [[0.0; 8]; DIM];
+    let mut ph = Vec::new();
+    let mut ph_lanes = [MusclePhaseLanes::<8>::default(); N_MUSCLES];
+    for l in 0..8 {
+        t[l] = rng.range(0.0, 0.6);
+        let yl = random_state(m, rng);
+        for k in 0..DIM {
+            y[k][l] = yl[k];
+        }
+        let p = random_phases(m, t[l], rng);
+        for (k, pk) in p.iter().enumerate() {
+            ph_lanes[k].set_lane(l, pk);
+        }
+        ph.push(p);
+    }
+    Inputs { t, y, ph, ph_lanes }
+}
+
+#[test]
+fn generated_lane_functions_equal_the_scalar_ones_bit_for_bit() {
+    // Random states (both force-velocity branches, large stretches) and phases (passive,
+    // rising, decaying) differing per lane, so every select takes both ways somewhere.
+    let m = bundled();
+    let arm = Arm::from_model(&m).unwrap();
+    let mut rng = Rng(21);
+    let bits = |x: f64| x.to_bits();
+    for _ in 0..200 {
+        let x = inputs(&m, &mut rng);
+        let mut dy = [[0.0; 8]; DIM];
+        let mut jac = [[[0.0; 8]; DIM]; DIM];
+        let mut dfdt = [[0.0; 8]; DIM];
+        arm.rhs_lanes(&x.t, &x.y, &x.ph_lanes, &mut dy);
+        arm.jacobian_lanes(&x.t, &x.y, &x.ph_lanes, &mut jac);
+        arm.time_derivative_lanes(&x.t, &x.y, &x.ph_lanes, &mut dfdt);
+        let mut tq = [[0.0; 8]; N_MUSCLES];
+        arm.muscle_torques_lanes(&x.t, &x.y, &x.ph_lanes, &mut tq);
+        for l in 0..8 {
+            let yl: [f64; DIM] = std::array::from_fn(|k| x.y[k][l]);
+            let ph: [MusclePhase; N_MUSCLES] = x.ph[l].clone().try_into().unwrap();
+            let (mut f, mut j, mut ft) = ([0.0; DIM], [0.0; DIM * DIM], [0.0; DIM]);
+            arm.rhs(x.t[l], &yl, &ph, &mut f);
+            Arm::jacobian(&arm, x.t[l], &yl, &ph, &mut j);
+            Arm::time_derivative(&arm, x.t[l], &yl, &ph, &mut ft);
+            let torques = Arm::muscle_torques(&arm, x.t[l], &yl, &ph);
+            for i in 0..DIM {
+                assert_eq!(bits(dy[i][l]), bits(f[i]), "f_{i}, lane {l}");
+                assert_eq!(bits(dfdt[i][l]), bits(ft[i]), "df_{i}/dt, lane {l}");
+                for c in 0..DIM {
+                    assert_eq!(
+                        bits(jac[c][i][l]),
+                        bits(j[i + c * DIM]),
+                        "J[{i}][{c}], lane {l}"
+                    );
+                }
+            }
+            for k in 0..N_MUSCLES {
+                assert_eq!(bits(tq[k][l]), bits(torques[k]), "torque {k}, lane {l}");
+            }
+        }
+    }
+}
+
+#[test]
+fn muscle_torques_at_many_instants_equal_one_at_a_time() {
+    // 19 instants: two full lane groups and a short one.
+    let m = bundled();
+    let arm = Arm::from_model(&m).unwrap();
+    let mut rng = Rng(5);
+    let times: Vec<f64> = (0..19).map(|_| rng.range(0.0, 0.6)).collect();
+    let states: Vec<f64> = times
+        .iter()
+        .flat_map(|_| random_state(&m, &mut rng))
+        .collect();
+    let phases: Vec<Vec<MusclePhase>> = times
+        .iter()
+        .map(|&t| random_phases(&m, t, &mut rng))
+        .collect();
+    let refs: Vec<&[MusclePhase]> = phases.iter().map(|p| p.as_slice()).collect();
+    let mut many = vec![f64::NAN; times.len() * N_MUSCLES];
+    arm.muscle_torques_at(&times, &states, &refs, &mut many);
+    for (k, &t) in times.iter().enumerate() {
+        let mut one = [0.0; N_MUSCLES];
+        ArmDynamics::muscle_torques(
+            &arm,
+            t,
+            &states[k * DIM..(k + 1) * DIM],
+            &phases[k],
+            &mut one,
+        );
+        for i in 0..N_MUSCLES {
+            assert_eq!(
+                many[k * N_MUSCLES + i].to_bits(),
+                one[i].to_bits(),
+                "instant {k}, muscle {i}"
+            );
+        }
+    }
+}
+
+#[test]
+fn ball_motion_in_lanes_equals_one_state_at_a_time() {
+    let m = bundled();
+    let chain = runtime::kinematics::Chain::from_model(&m);
+    let mut rng = Rng(9);
+    for _ in 0..50 {
+        let ys: Vec<Vec<f64>> = (0..8).map(|_| random_state(&m, &mut rng)).collect();
+        let (p, v) = chain.ball_lanes::<8>(|i| lanes::F64s::from_fn(|l| ys[l][i]));
+        for (l, y) in ys.iter().enumerate() {
+            let (p1, v1) = chain.ball(y);
+            for d in 0..2 {
+                assert_eq!(p[d][l].to_bits(), p1[d].to_bits(), "position {d}, lane {l}");
+                assert_eq!(v[d][l].to_bits(), v1[d].to_bits(), "velocity {d}, lane {l}");
+            }
+        }
     }
 }

@@ -2255,16 +2255,19 @@ impl Arm {
         };
     }
     /// [`Arm::rhs`] for `L` throws at once: lane l of every argument is one throw
-    /// (same parameters, its own t, state and phases).
+    /// (same parameters, its own t in s, state and phases). Arrays are lane-minor:
+    /// `y[k][l]` is state k of throw l, as `rosenbrock::lanes` stores them.
     #[inline]
     pub fn rhs_lanes<const L: usize>(
         &self,
-        t: F64s<L>,
-        y: &[F64s<L>; DIM],
+        t: &[f64; L],
+        y: &[[f64; L]; DIM],
         ph: &[MusclePhaseLanes<L>; N_MUSCLES],
-        dy: &mut [F64s<L>; DIM],
+        dy: &mut [[f64; L]; DIM],
     ) {
         let (p, d) = (&self.p, &self.d);
+        let t = F64s(*t);
+        let y: [F64s<L>; DIM] = std::array::from_fn(|k| F64s(y[k]));
         let t1 = y[3] + y[4];
         let t2 = y[5] + t1;
         let t3 = y[3] * t1;
@@ -2702,30 +2705,33 @@ impl Arm {
         let elbow_acceleration = t80 * t82 - t81 * wrist_acceleration;
         let shoulder_acceleration = t75 * t76 - t77 * elbow_acceleration
             - t78 * wrist_acceleration;
-        dy[0] = y[3];
-        dy[1] = y[4];
-        dy[2] = y[5];
-        dy[3] = shoulder_acceleration;
-        dy[4] = elbow_acceleration;
-        dy[5] = wrist_acceleration;
-        dy[6] = se_cc_velocity;
-        dy[7] = sf_cc_velocity;
-        dy[8] = ee_cc_velocity;
-        dy[9] = ef_cc_velocity;
-        dy[10] = wf_cc_velocity;
-        dy[11] = we_cc_velocity;
+        dy[0] = (y[3]).0;
+        dy[1] = (y[4]).0;
+        dy[2] = (y[5]).0;
+        dy[3] = (shoulder_acceleration).0;
+        dy[4] = (elbow_acceleration).0;
+        dy[5] = (wrist_acceleration).0;
+        dy[6] = (se_cc_velocity).0;
+        dy[7] = (sf_cc_velocity).0;
+        dy[8] = (ee_cc_velocity).0;
+        dy[9] = (ef_cc_velocity).0;
+        dy[10] = (wf_cc_velocity).0;
+        dy[11] = (we_cc_velocity).0;
     }
-    /// [`Arm::jacobian`] for `L` throws at once.
+    /// [`Arm::jacobian`] for `L` throws at once: `jac[j][i][l]` = ∂f_i/∂y_j of
+    /// throw l. Only the structurally non-zero entries are written: `jac` must
+    /// arrive zeroed.
     #[inline]
     pub fn jacobian_lanes<const L: usize>(
         &self,
-        t: F64s<L>,
-        y: &[F64s<L>; DIM],
+        t: &[f64; L],
+        y: &[[f64; L]; DIM],
         ph: &[MusclePhaseLanes<L>; N_MUSCLES],
-        jac: &mut [F64s<L>; DIM * DIM],
+        jac: &mut [[[f64; L]; DIM]; DIM],
     ) {
         let (p, d) = (&self.p, &self.d);
-        *jac = [F64s::<L>::splat(0.0); DIM * DIM];
+        let t = F64s(*t);
+        let y: [F64s<L>; DIM] = std::array::from_fn(|k| F64s(y[k]));
         let t1 = y[3] + y[4];
         let t2 = y[5] + t1;
         let t3 = y[3] * t1;
@@ -3311,10 +3317,10 @@ impl Arm {
         let t325 = p.mvshl * t324;
         let t326 = t243 - t323;
         let t327 = d.c22 * (d.c61 * t323);
-        jac[3] = t193 * t209 - t194 * t213 - t195 * t212;
-        jac[4] = t213;
-        jac[5] = t212;
-        jac[6] = Mask::select(
+        jac[0][3] = (t193 * t209 - t194 * t213 - t195 * t212).0;
+        jac[0][4] = (t213).0;
+        jac[0][5] = (t212).0;
+        jac[0][6] = (Mask::select(
             ph[0].active,
             Mask::select(
                 t77,
@@ -3326,8 +3332,9 @@ impl Arm {
                 ),
             ),
             F64s::<L>::splat(0.0),
-        );
-        jac[7] = Mask::select(
+        ))
+            .0;
+        jac[0][7] = (Mask::select(
             ph[1].active,
             Mask::select(
                 t100,
@@ -3339,11 +3346,12 @@ impl Arm {
                 ),
             ),
             F64s::<L>::splat(0.0),
-        );
-        jac[15] = t193 * t231 - t194 * t234 - t195 * t233;
-        jac[16] = t234;
-        jac[17] = t233;
-        jac[20] = Mask::select(
+        ))
+            .0;
+        jac[1][3] = (t193 * t231 - t194 * t234 - t195 * t233).0;
+        jac[1][4] = (t234).0;
+        jac[1][5] = (t233).0;
+        jac[1][8] = (Mask::select(
             ph[2].active,
             Mask::select(
                 t122,
@@ -3355,8 +3363,9 @@ impl Arm {
                 ),
             ),
             F64s::<L>::splat(0.0),
-        );
-        jac[21] = Mask::select(
+        ))
+            .0;
+        jac[1][9] = (Mask::select(
             ph[3].active,
             Mask::select(
                 t145,
@@ -3368,11 +3377,12 @@ impl Arm {
                 ),
             ),
             F64s::<L>::splat(0.0),
-        );
-        jac[27] = t193 * t247 - t194 * t251 - t195 * t250;
-        jac[28] = t251;
-        jac[29] = t250;
-        jac[34] = Mask::select(
+        ))
+            .0;
+        jac[2][3] = (t193 * t247 - t194 * t251 - t195 * t250).0;
+        jac[2][4] = (t251).0;
+        jac[2][5] = (t250).0;
+        jac[2][10] = (Mask::select(
             ph[4].active,
             Mask::select(
                 t167,
@@ -3384,8 +3394,9 @@ impl Arm {
                 ),
             ),
             F64s::<L>::splat(0.0),
-        );
-        jac[35] = Mask::select(
+        ))
+            .0;
+        jac[2][11] = (Mask::select(
             ph[5].active,
             Mask::select(
                 t190,
@@ -3397,53 +3408,60 @@ impl Arm {
                 ),
             ),
             F64s::<L>::splat(0.0),
-        );
-        jac[36] = F64s::<L>::splat(1.0);
-        jac[39] = t193 * t254 - t194 * t263 - t195 * t262;
-        jac[40] = t263;
-        jac[41] = t262;
-        jac[42] = Mask::select(
+        ))
+            .0;
+        jac[3][0] = (F64s::<L>::splat(1.0)).0;
+        jac[3][3] = (t193 * t254 - t194 * t263 - t195 * t262).0;
+        jac[3][4] = (t263).0;
+        jac[3][5] = (t262).0;
+        jac[3][6] = (Mask::select(
             ph[0].active,
             F64s::<L>::splat(0.0),
             F64s::<L>::splat(1.0),
-        );
-        jac[43] = Mask::select(
+        ))
+            .0;
+        jac[3][7] = (Mask::select(
             ph[1].active,
             F64s::<L>::splat(0.0),
             F64s::<L>::splat(-1.0),
-        );
-        jac[49] = F64s::<L>::splat(1.0);
-        jac[51] = -(t193 * t264) - t194 * t270 - t195 * t269;
-        jac[52] = t270;
-        jac[53] = t269;
-        jac[56] = Mask::select(
+        ))
+            .0;
+        jac[4][1] = (F64s::<L>::splat(1.0)).0;
+        jac[4][3] = (-(t193 * t264) - t194 * t270 - t195 * t269).0;
+        jac[4][4] = (t270).0;
+        jac[4][5] = (t269).0;
+        jac[4][8] = (Mask::select(
             ph[2].active,
             F64s::<L>::splat(0.0),
             F64s::<L>::splat(1.0),
-        );
-        jac[57] = Mask::select(
+        ))
+            .0;
+        jac[4][9] = (Mask::select(
             ph[3].active,
             F64s::<L>::splat(0.0),
             F64s::<L>::splat(-1.0),
-        );
-        jac[62] = F64s::<L>::splat(1.0);
-        jac[63] = -(t193 * t271) - t194 * t275 - t195 * t274;
-        jac[64] = t275;
-        jac[65] = t274;
-        jac[70] = Mask::select(
+        ))
+            .0;
+        jac[5][2] = (F64s::<L>::splat(1.0)).0;
+        jac[5][3] = (-(t193 * t271) - t194 * t275 - t195 * t274).0;
+        jac[5][4] = (t275).0;
+        jac[5][5] = (t274).0;
+        jac[5][10] = (Mask::select(
             ph[4].active,
             F64s::<L>::splat(0.0),
             F64s::<L>::splat(1.0),
-        );
-        jac[71] = Mask::select(
+        ))
+            .0;
+        jac[5][11] = (Mask::select(
             ph[5].active,
             F64s::<L>::splat(0.0),
             F64s::<L>::splat(-1.0),
-        );
-        jac[75] = t193 * t277 - t194 * t280 - t195 * t279;
-        jac[76] = t280;
-        jac[77] = t279;
-        jac[78] = Mask::select(
+        ))
+            .0;
+        jac[6][3] = (t193 * t277 - t194 * t280 - t195 * t279).0;
+        jac[6][4] = (t280).0;
+        jac[6][5] = (t279).0;
+        jac[6][6] = (Mask::select(
             ph[0].active,
             Mask::select(
                 t77,
@@ -3459,11 +3477,12 @@ impl Arm {
                 ),
             ),
             F64s::<L>::splat(0.0),
-        );
-        jac[87] = -(t193 * t204) - t194 * t289 - t195 * t288;
-        jac[88] = t289;
-        jac[89] = t288;
-        jac[91] = Mask::select(
+        ))
+            .0;
+        jac[7][3] = (-(t193 * t204) - t194 * t289 - t195 * t288).0;
+        jac[7][4] = (t289).0;
+        jac[7][5] = (t288).0;
+        jac[7][7] = (Mask::select(
             ph[1].active,
             Mask::select(
                 t100,
@@ -3479,11 +3498,12 @@ impl Arm {
                 ),
             ),
             F64s::<L>::splat(0.0),
-        );
-        jac[99] = t195 * t297 - t194 * t298;
-        jac[100] = t298;
-        jac[101] = -t297;
-        jac[104] = Mask::select(
+        ))
+            .0;
+        jac[8][3] = (t195 * t297 - t194 * t298).0;
+        jac[8][4] = (t298).0;
+        jac[8][5] = (-t297).0;
+        jac[8][8] = (Mask::select(
             ph[2].active,
             Mask::select(
                 t122,
@@ -3500,11 +3520,12 @@ impl Arm {
                 ),
             ),
             F64s::<L>::splat(0.0),
-        );
-        jac[111] = -(t194 * t306) - t195 * t305;
-        jac[112] = t306;
-        jac[113] = t305;
-        jac[117] = Mask::select(
+        ))
+            .0;
+        jac[9][3] = (-(t194 * t306) - t195 * t305).0;
+        jac[9][4] = (t306).0;
+        jac[9][5] = (t305).0;
+        jac[9][9] = (Mask::select(
             ph[3].active,
             Mask::select(
                 t145,
@@ -3521,11 +3542,12 @@ impl Arm {
                 ),
             ),
             F64s::<L>::splat(0.0),
-        );
-        jac[123] = t194 * t314 - t195 * t313;
-        jac[124] = -t314;
-        jac[125] = t313;
-        jac[130] = Mask::select(
+        ))
+            .0;
+        jac[10][3] = (t194 * t314 - t195 * t313).0;
+        jac[10][4] = (-t314).0;
+        jac[10][5] = (t313).0;
+        jac[10][10] = (Mask::select(
             ph[4].active,
             Mask::select(
                 t167,
@@ -3542,11 +3564,12 @@ impl Arm {
                 ),
             ),
             F64s::<L>::splat(0.0),
-        );
-        jac[135] = t195 * t321 - t194 * t322;
-        jac[136] = t322;
-        jac[137] = -t321;
-        jac[143] = Mask::select(
+        ))
+            .0;
+        jac[11][3] = (t195 * t321 - t194 * t322).0;
+        jac[11][4] = (t322).0;
+        jac[11][5] = (-t321).0;
+        jac[11][11] = (Mask::select(
             ph[5].active,
             Mask::select(
                 t190,
@@ -3563,19 +3586,21 @@ impl Arm {
                 ),
             ),
             F64s::<L>::splat(0.0),
-        );
+        ))
+            .0;
     }
-    /// [`Arm::time_derivative`] for `L` throws at once.
+    /// [`Arm::time_derivative`] for `L` throws at once; `dfdt` must arrive zeroed.
     #[inline]
     pub fn time_derivative_lanes<const L: usize>(
         &self,
-        t: F64s<L>,
-        y: &[F64s<L>; DIM],
+        t: &[f64; L],
+        y: &[[f64; L]; DIM],
         ph: &[MusclePhaseLanes<L>; N_MUSCLES],
-        dfdt: &mut [F64s<L>; DIM],
+        dfdt: &mut [[f64; L]; DIM],
     ) {
         let (p, d) = (&self.p, &self.d);
-        *dfdt = [F64s::<L>::splat(0.0); DIM];
+        let t = F64s(*t);
+        let y: [F64s<L>; DIM] = std::array::from_fn(|k| F64s(y[k]));
         let (s1, c1) = y[1].sin_cos();
         let (s2, c2) = y[2].sin_cos();
         let t3 = d.c8 * c2;
@@ -3904,10 +3929,10 @@ impl Arm {
         let t166 = p.mvshl * t164;
         let t167 = t129 - t163;
         let t168 = d.c22 * (d.c61 * t163);
-        dfdt[3] = t111 * t121 - t112 * t132 - t113 * t131;
-        dfdt[4] = t132;
-        dfdt[5] = t131;
-        dfdt[6] = Mask::select(
+        dfdt[3] = (t111 * t121 - t112 * t132 - t113 * t131).0;
+        dfdt[4] = (t132).0;
+        dfdt[5] = (t131).0;
+        dfdt[6] = (Mask::select(
             ph[0].active,
             Mask::select(
                 F64s::lt(se_sec_torque_active, se_isometric_torque),
@@ -3923,8 +3948,9 @@ impl Arm {
                 ),
             ),
             F64s::<L>::splat(0.0),
-        );
-        dfdt[7] = Mask::select(
+        ))
+            .0;
+        dfdt[7] = (Mask::select(
             ph[1].active,
             Mask::select(
                 F64s::lt(sf_sec_torque_active, sf_isometric_torque),
@@ -3940,8 +3966,9 @@ impl Arm {
                 ),
             ),
             F64s::<L>::splat(0.0),
-        );
-        dfdt[8] = Mask::select(
+        ))
+            .0;
+        dfdt[8] = (Mask::select(
             ph[2].active,
             Mask::select(
                 F64s::lt(ee_sec_torque_active, ee_isometric_torque),
@@ -3957,8 +3984,9 @@ impl Arm {
                 ),
             ),
             F64s::<L>::splat(0.0),
-        );
-        dfdt[9] = Mask::select(
+        ))
+            .0;
+        dfdt[9] = (Mask::select(
             ph[3].active,
             Mask::select(
                 F64s::lt(ef_sec_torque_active, ef_isometric_torque),
@@ -3974,8 +4002,9 @@ impl Arm {
                 ),
             ),
             F64s::<L>::splat(0.0),
-        );
-        dfdt[10] = Mask::select(
+        ))
+            .0;
+        dfdt[10] = (Mask::select(
             ph[4].active,
             Mask::select(
                 F64s::lt(wf_sec_torque_active, wf_isometric_torque),
@@ -3991,8 +4020,9 @@ impl Arm {
                 ),
             ),
             F64s::<L>::splat(0.0),
-        );
-        dfdt[11] = Mask::select(
+        ))
+            .0;
+        dfdt[11] = (Mask::select(
             ph[5].active,
             Mask::select(
                 F64s::lt(we_sec_torque_active, we_isometric_torque),
@@ -4009,1115 +4039,8 @@ impl Arm {
                 ),
             ),
             F64s::<L>::splat(0.0),
-        );
-    }
-    /// f, ∂f/∂y and ∂f/∂t for `L` throws in one pass: what a Rosenbrock step
-    /// needs at its start, for less than the three calls cost apart.
-    #[inline]
-    pub fn derivatives_lanes<const L: usize>(
-        &self,
-        t: F64s<L>,
-        y: &[F64s<L>; DIM],
-        ph: &[MusclePhaseLanes<L>; N_MUSCLES],
-        dy: &mut [F64s<L>; DIM],
-        jac: &mut [F64s<L>; DIM * DIM],
-        dfdt: &mut [F64s<L>; DIM],
-    ) {
-        let (p, d) = (&self.p, &self.d);
-        *jac = [F64s::<L>::splat(0.0); DIM * DIM];
-        *dfdt = [F64s::<L>::splat(0.0); DIM];
-        let t1 = y[3] + y[4];
-        let t2 = y[5] + t1;
-        let t3 = y[3] * t1;
-        let (s4, c4) = y[1].sin_cos();
-        let t5 = d.c2 * t3;
-        let t6 = t3 * d.c5;
-        let t7 = d.c6 * (y[3] * t2);
-        let (s8, c8) = y[2].sin_cos();
-        let t9 = d.c8 * (t1 * t2);
-        let (s10, c10) = y[0].sin_cos();
-        let t11 = p.upper_arm_length_m * c10;
-        let t12 = y[3] + t1;
-        let t13 = d.c8 * c8;
-        let t14 = 2.0 * t13;
-        let t15 = c4 * d.c5;
-        let t16 = d.c2 * c4;
-        let mass_11 = t14 + d.c14;
-        let mass_12 = t13 + d.mass_22;
-        let t17 = d.c2 * s4;
-        let t18 = d.c5 * s4;
-        let t19 = y[3] * y[4];
-        let t20 = d.c8 * s8;
-        let t21 = -t20;
-        let t22 = -2.0 * t20;
-        let t23 = y[3] * y[5];
-        let t24 = y[4] * y[4];
-        let t25 = y[4] * y[5];
-        let t26 = y[5] * y[5];
-        let t27 = -t17 - t18;
-        let t28 = -2.0 * t17 + -2.0 * t18;
-        let t29 = p.upper_arm_length_m * s10;
-        let t30 = t20 * t25;
-        let t31 = c8 * s4;
-        let t32 = c4 * s8;
-        let t33 = t31 + t32;
-        let t34 = c4 * c8 - s8 * s4;
-        let t35 = d.c6 * t34;
-        let mass_00 = 2.0 * t35 + (2.0 * t16 + (2.0 * t15 + (t14 + d.c13)));
-        let mass_01 = t35 + (t16 + (t15 + mass_11));
-        let mass_02 = mass_12 + t35;
-        let t36 = d.c6 * t33;
-        let t37 = -2.0 * t36;
-        let t38 = t28 + t37;
-        let t39 = -t36;
-        let t40 = t27 + t39;
-        let t41 = t21 + t39;
-        let t42 = t22 + t37;
-        let t43 = t22 + t39;
-        let t44 = t7 * t33;
-        let t45 = c4 * s10;
-        let t46 = c10 * s4;
-        let t47 = t45 + t46;
-        let t48 = c4 * c10 - s4 * s10;
-        let t49 = -(d.c11 * (p.forearm_cm_from_proximal_m * t47));
-        let t50 = c8 * t48;
-        let t51 = d.c12 * (p.hand_cm_from_proximal_m * (s8 * t48 + c8 * t47));
-        let t52 = -t51;
-        let t53 = -(d.c12 * (p.forearm_length_m * t47));
-        let t54 = t7 * t34;
-        let t55 = d.c12 * (p.hand_cm_from_proximal_m * (t50 - s8 * t47));
-        let t56 = -t;
-        let t57 = ((ph[0].t0_s + t56) / ph[0].tau_s).exp();
-        let se_activation = Mask::select(
-            ph[0].active,
-            ph[0].base + ph[0].amp * t57,
-            F64s::<L>::splat(0.0),
-        );
-        let se_sec_stretch = y[6] - y[0];
-        let t58 = se_activation * d.se_k1sec;
-        let t59 = (se_sec_stretch * d.se_k2sec).exp();
-        let t60 = -1.0 + Mask::select(ph[0].active, t59, F64s::<L>::splat(1.0));
-        let se_sec_torque_active = t58 * t60;
-        let t61 = p.shoulder_flexion_sign * (y[6] + d.c18) + d.c19;
-        let t62 = t61 / p.se_mxsh_rad;
-        let t63 = (-t62.powi(2)).exp();
-        let t64 = Mask::select(ph[0].active, t63, F64s::<L>::splat(0.0))
-            + p.se_mxsl_per_rad * t61;
-        let t65 = p.se_mmax_nm * (se_activation * t64);
-        let t66 = F64s::lt(t65, F64s::<L>::splat(d.c20));
-        let se_isometric_torque = Mask::select(t66, F64s::<L>::splat(d.c20), t65);
-        let se_bh = p.se_mvsh
-            * (p.se_mvvm_rad_s
-                * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
-        let t67 = F64s::lt(se_sec_torque_active, F64s::<L>::splat(0.0));
-        let t68 = Mask::select(t67, F64s::<L>::splat(0.0), se_sec_torque_active);
-        let t69 = se_isometric_torque - t68;
-        let t70 = t68 + p.se_mvsh * se_isometric_torque;
-        let t71 = se_bh * t69 / t70;
-        let t72 = p.mvshl * se_bh;
-        let t73 = se_sec_torque_active - se_isometric_torque;
-        let se_lengthening_pole = d.c22 * (se_isometric_torque * d.c21);
-        let t74 = se_lengthening_pole - t73;
-        let t75 = t73 / t74;
-        let t76 = p.lengthening_pole_fraction * se_lengthening_pole;
-        let t77 = se_lengthening_pole * d.c24;
-        let t78 = (t73 - t76) / t77;
-        let t79 = d.c23 + t78;
-        let t80 = F64s::lt(t73, t76);
-        let t81 = F64s::lt(se_sec_torque_active, se_isometric_torque);
-        let se_cc_velocity = Mask::select(
-            ph[0].active,
-            Mask::select(t81, t71, Mask::select(t80, -(t72 * t75), -(t72 * t79))),
-            y[3],
-        );
-        let se_sec_torque = Mask::select(
-            ph[0].active,
-            se_sec_torque_active,
-            F64s::<L>::splat(0.0),
-        );
-        let t82 = y[0] + d.c18;
-        let t83 = (-(t82 * d.se_k2pec)).exp();
-        let se_pec_torque = d.se_k1pec * (-1.0 + t83) - p.se_pesl_nm_per_rad * t82;
-        let se_torque = se_sec_torque + se_pec_torque;
-        let t84 = ((ph[1].t0_s + t56) / ph[1].tau_s).exp();
-        let sf_activation = Mask::select(
-            ph[1].active,
-            ph[1].base + ph[1].amp * t84,
-            F64s::<L>::splat(0.0),
-        );
-        let sf_sec_stretch = y[0] + y[7];
-        let t85 = sf_activation * d.sf_k1sec;
-        let t86 = (sf_sec_stretch * d.sf_k2sec).exp();
-        let t87 = -1.0 + Mask::select(ph[1].active, t86, F64s::<L>::splat(1.0));
-        let sf_sec_torque_active = t85 * t87;
-        let t88 = p.shoulder_flexion_sign * (d.c18 - y[7]) + d.c29;
-        let t89 = t88 / p.sf_mxsh_rad;
-        let t90 = (-t89.powi(2)).exp();
-        let t91 = Mask::select(ph[1].active, t90, F64s::<L>::splat(0.0))
-            + p.sf_mxsl_per_rad * t88;
-        let t92 = p.sf_mmax_nm * (sf_activation * t91);
-        let t93 = F64s::lt(t92, F64s::<L>::splat(d.c30));
-        let sf_isometric_torque = Mask::select(t93, F64s::<L>::splat(d.c30), t92);
-        let sf_bh = p.sf_mvsh
-            * (p.sf_mvvm_rad_s
-                * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
-        let t94 = F64s::lt(sf_sec_torque_active, F64s::<L>::splat(0.0));
-        let t95 = Mask::select(t94, F64s::<L>::splat(0.0), sf_sec_torque_active);
-        let t96 = sf_isometric_torque - t95;
-        let t97 = t95 + p.sf_mvsh * sf_isometric_torque;
-        let t98 = sf_bh * t96 / t97;
-        let t99 = p.mvshl * sf_bh;
-        let t100 = sf_sec_torque_active - sf_isometric_torque;
-        let sf_lengthening_pole = d.c22 * (sf_isometric_torque * d.c31);
-        let t101 = sf_lengthening_pole - t100;
-        let t102 = t100 / t101;
-        let t103 = p.lengthening_pole_fraction * sf_lengthening_pole;
-        let t104 = d.c24 * sf_lengthening_pole;
-        let t105 = (t100 - t103) / t104;
-        let t106 = d.c23 + t105;
-        let t107 = F64s::lt(t100, t103);
-        let t108 = F64s::lt(sf_sec_torque_active, sf_isometric_torque);
-        let sf_cc_velocity = Mask::select(
-            ph[1].active,
-            Mask::select(t108, t98, Mask::select(t107, -(t99 * t102), -(t99 * t106))),
-            -y[3],
-        );
-        let sf_sec_torque = Mask::select(
-            ph[1].active,
-            sf_sec_torque_active,
-            F64s::<L>::splat(0.0),
-        );
-        let t109 = (t82 * d.sf_k2pec).exp();
-        let sf_pec_torque = d.sf_k1pec * (-1.0 + t109) + p.sf_pesl_nm_per_rad * t82;
-        let sf_torque = sf_sec_torque + sf_pec_torque;
-        let t110 = ((ph[2].t0_s + t56) / ph[2].tau_s).exp();
-        let ee_activation = Mask::select(
-            ph[2].active,
-            ph[2].base + ph[2].amp * t110,
-            F64s::<L>::splat(0.0),
-        );
-        let ee_sec_stretch = y[8] - y[1];
-        let t111 = ee_activation * d.ee_k1sec;
-        let t112 = (ee_sec_stretch * d.ee_k2sec).exp();
-        let t113 = -1.0 + Mask::select(ph[2].active, t112, F64s::<L>::splat(1.0));
-        let ee_sec_torque_active = t111 * t113;
-        let t114 = p.elbow_flexion_sign * (y[8] + d.c36) + d.c37;
-        let t115 = t114 / p.ee_mxsh_rad;
-        let t116 = (-t115.powi(2)).exp();
-        let t117 = Mask::select(ph[2].active, t116, F64s::<L>::splat(0.0))
-            + p.ee_mxsl_per_rad * t114;
-        let t118 = p.ee_mmax_nm * (ee_activation * t117);
-        let t119 = F64s::lt(t118, F64s::<L>::splat(d.c38));
-        let ee_isometric_torque = Mask::select(t119, F64s::<L>::splat(d.c38), t118);
-        let ee_bh = p.ee_mvsh
-            * (p.ee_mvvm_rad_s
-                * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
-        let t120 = F64s::lt(ee_sec_torque_active, F64s::<L>::splat(0.0));
-        let t121 = Mask::select(t120, F64s::<L>::splat(0.0), ee_sec_torque_active);
-        let t122 = ee_isometric_torque - t121;
-        let t123 = t121 + p.ee_mvsh * ee_isometric_torque;
-        let t124 = ee_bh * t122 / t123;
-        let t125 = p.mvshl * ee_bh;
-        let t126 = ee_sec_torque_active - ee_isometric_torque;
-        let ee_lengthening_pole = d.c22 * (ee_isometric_torque * d.c39);
-        let t127 = ee_lengthening_pole - t126;
-        let t128 = t126 / t127;
-        let t129 = p.lengthening_pole_fraction * ee_lengthening_pole;
-        let t130 = d.c24 * ee_lengthening_pole;
-        let t131 = (t126 - t129) / t130;
-        let t132 = d.c23 + t131;
-        let t133 = F64s::lt(t126, t129);
-        let t134 = F64s::lt(ee_sec_torque_active, ee_isometric_torque);
-        let ee_cc_velocity = Mask::select(
-            ph[2].active,
-            Mask::select(t134, t124, Mask::select(t133, -(t125 * t128), -(t125 * t132))),
-            y[4],
-        );
-        let ee_sec_torque = Mask::select(
-            ph[2].active,
-            ee_sec_torque_active,
-            F64s::<L>::splat(0.0),
-        );
-        let t135 = y[1] + d.c36;
-        let t136 = (-(t135 * d.ee_k2pec)).exp();
-        let ee_pec_torque = d.ee_k1pec * (-1.0 + t136) - p.ee_pesl_nm_per_rad * t135;
-        let ee_torque = ee_sec_torque + ee_pec_torque;
-        let t137 = ((ph[3].t0_s + t56) / ph[3].tau_s).exp();
-        let ef_activation = Mask::select(
-            ph[3].active,
-            ph[3].base + ph[3].amp * t137,
-            F64s::<L>::splat(0.0),
-        );
-        let ef_sec_stretch = y[1] + y[9];
-        let t138 = ef_activation * d.ef_k1sec;
-        let t139 = (ef_sec_stretch * d.ef_k2sec).exp();
-        let t140 = -1.0 + Mask::select(ph[3].active, t139, F64s::<L>::splat(1.0));
-        let ef_sec_torque_active = t138 * t140;
-        let t141 = p.elbow_flexion_sign * (d.c36 - y[9]) + d.c44;
-        let t142 = t141 / p.ef_mxsh_rad;
-        let t143 = (-t142.powi(2)).exp();
-        let t144 = Mask::select(ph[3].active, t143, F64s::<L>::splat(0.0))
-            + p.ef_mxsl_per_rad * t141;
-        let t145 = p.ef_mmax_nm * (ef_activation * t144);
-        let t146 = F64s::lt(t145, F64s::<L>::splat(d.c45));
-        let ef_isometric_torque = Mask::select(t146, F64s::<L>::splat(d.c45), t145);
-        let ef_bh = p.ef_mvsh
-            * (p.ef_mvvm_rad_s
-                * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
-        let t147 = F64s::lt(ef_sec_torque_active, F64s::<L>::splat(0.0));
-        let t148 = Mask::select(t147, F64s::<L>::splat(0.0), ef_sec_torque_active);
-        let t149 = ef_isometric_torque - t148;
-        let t150 = t148 + p.ef_mvsh * ef_isometric_torque;
-        let t151 = ef_bh * t149 / t150;
-        let t152 = p.mvshl * ef_bh;
-        let t153 = ef_sec_torque_active - ef_isometric_torque;
-        let ef_lengthening_pole = d.c22 * (ef_isometric_torque * d.c46);
-        let t154 = ef_lengthening_pole - t153;
-        let t155 = t153 / t154;
-        let t156 = p.lengthening_pole_fraction * ef_lengthening_pole;
-        let t157 = d.c24 * ef_lengthening_pole;
-        let t158 = (t153 - t156) / t157;
-        let t159 = d.c23 + t158;
-        let t160 = F64s::lt(t153, t156);
-        let t161 = F64s::lt(ef_sec_torque_active, ef_isometric_torque);
-        let ef_cc_velocity = Mask::select(
-            ph[3].active,
-            Mask::select(t161, t151, Mask::select(t160, -(t152 * t155), -(t152 * t159))),
-            -y[4],
-        );
-        let ef_sec_torque = Mask::select(
-            ph[3].active,
-            ef_sec_torque_active,
-            F64s::<L>::splat(0.0),
-        );
-        let t162 = (t135 * d.ef_k2pec).exp();
-        let ef_pec_torque = d.ef_k1pec * (-1.0 + t162) + p.ef_pesl_nm_per_rad * t135;
-        let ef_torque = ef_sec_torque + ef_pec_torque;
-        let t163 = ((ph[4].t0_s + t56) / ph[4].tau_s).exp();
-        let wf_activation = Mask::select(
-            ph[4].active,
-            ph[4].base + ph[4].amp * t163,
-            F64s::<L>::splat(0.0),
-        );
-        let wf_sec_stretch = y[10] - y[2];
-        let t164 = wf_activation * d.wf_k1sec;
-        let t165 = (wf_sec_stretch * d.wf_k2sec).exp();
-        let t166 = -1.0 + Mask::select(ph[4].active, t165, F64s::<L>::splat(1.0));
-        let wf_sec_torque_active = t164 * t166;
-        let t167 = p.wrist_flexion_sign * (y[10] + d.c51) + d.c52;
-        let t168 = t167 / p.wf_mxsh_rad;
-        let t169 = (-t168.powi(2)).exp();
-        let t170 = Mask::select(ph[4].active, t169, F64s::<L>::splat(0.0))
-            + p.wf_mxsl_per_rad * t167;
-        let t171 = p.wf_mmax_nm * (wf_activation * t170);
-        let t172 = F64s::lt(t171, F64s::<L>::splat(d.c53));
-        let wf_isometric_torque = Mask::select(t172, F64s::<L>::splat(d.c53), t171);
-        let wf_bh = p.wf_mvsh
-            * (p.wf_mvvm_rad_s
-                * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
-        let t173 = F64s::lt(wf_sec_torque_active, F64s::<L>::splat(0.0));
-        let t174 = Mask::select(t173, F64s::<L>::splat(0.0), wf_sec_torque_active);
-        let t175 = wf_isometric_torque - t174;
-        let t176 = t174 + p.wf_mvsh * wf_isometric_torque;
-        let t177 = wf_bh * t175 / t176;
-        let t178 = p.mvshl * wf_bh;
-        let t179 = wf_sec_torque_active - wf_isometric_torque;
-        let wf_lengthening_pole = d.c22 * (wf_isometric_torque * d.c54);
-        let t180 = wf_lengthening_pole - t179;
-        let t181 = t179 / t180;
-        let t182 = p.lengthening_pole_fraction * wf_lengthening_pole;
-        let t183 = d.c24 * wf_lengthening_pole;
-        let t184 = (t179 - t182) / t183;
-        let t185 = d.c23 + t184;
-        let t186 = F64s::lt(t179, t182);
-        let t187 = F64s::lt(wf_sec_torque_active, wf_isometric_torque);
-        let wf_cc_velocity = Mask::select(
-            ph[4].active,
-            Mask::select(t187, t177, Mask::select(t186, -(t178 * t181), -(t178 * t185))),
-            y[5],
-        );
-        let wf_sec_torque = Mask::select(
-            ph[4].active,
-            wf_sec_torque_active,
-            F64s::<L>::splat(0.0),
-        );
-        let t188 = y[2] + d.c51;
-        let t189 = (-(t188 * d.wf_k2pec)).exp();
-        let wf_pec_torque = d.wf_k1pec * (-1.0 + t189) - p.wf_pesl_nm_per_rad * t188;
-        let wf_torque = wf_sec_torque + wf_pec_torque;
-        let t190 = ((ph[5].t0_s + t56) / ph[5].tau_s).exp();
-        let we_activation = Mask::select(
-            ph[5].active,
-            ph[5].base + ph[5].amp * t190,
-            F64s::<L>::splat(0.0),
-        );
-        let we_sec_stretch = y[2] + y[11];
-        let t191 = we_activation * d.we_k1sec;
-        let t192 = (we_sec_stretch * d.we_k2sec).exp();
-        let t193 = -1.0 + Mask::select(ph[5].active, t192, F64s::<L>::splat(1.0));
-        let we_sec_torque_active = t191 * t193;
-        let t194 = p.wrist_flexion_sign * (d.c51 - y[11]) + d.c59;
-        let t195 = t194 / p.we_mxsh_rad;
-        let t196 = (-t195.powi(2)).exp();
-        let t197 = Mask::select(ph[5].active, t196, F64s::<L>::splat(0.0))
-            + p.we_mxsl_per_rad * t194;
-        let t198 = p.we_mmax_nm * (we_activation * t197);
-        let t199 = F64s::lt(t198, F64s::<L>::splat(d.c60));
-        let we_isometric_torque = Mask::select(t199, F64s::<L>::splat(d.c60), t198);
-        let we_bh = p.we_mvsh
-            * (p.we_mvvm_rad_s
-                * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
-        let t200 = F64s::lt(we_sec_torque_active, F64s::<L>::splat(0.0));
-        let t201 = Mask::select(t200, F64s::<L>::splat(0.0), we_sec_torque_active);
-        let t202 = we_isometric_torque - t201;
-        let t203 = t201 + p.we_mvsh * we_isometric_torque;
-        let t204 = we_bh * t202 / t203;
-        let t205 = p.mvshl * we_bh;
-        let t206 = we_sec_torque_active - we_isometric_torque;
-        let we_lengthening_pole = d.c22 * (we_isometric_torque * d.c61);
-        let t207 = we_lengthening_pole - t206;
-        let t208 = t206 / t207;
-        let t209 = p.lengthening_pole_fraction * we_lengthening_pole;
-        let t210 = d.c24 * we_lengthening_pole;
-        let t211 = (t206 - t209) / t210;
-        let t212 = d.c23 + t211;
-        let t213 = F64s::lt(t206, t209);
-        let t214 = F64s::lt(we_sec_torque_active, we_isometric_torque);
-        let we_cc_velocity = Mask::select(
-            ph[5].active,
-            Mask::select(t214, t204, Mask::select(t213, -(t205 * t208), -(t205 * t212))),
-            -y[5],
-        );
-        let we_sec_torque = Mask::select(
-            ph[5].active,
-            we_sec_torque_active,
-            F64s::<L>::splat(0.0),
-        );
-        let t215 = (t188 * d.we_k2pec).exp();
-        let we_pec_torque = d.we_k1pec * (-1.0 + t215) + p.we_pesl_nm_per_rad * t188;
-        let we_torque = we_sec_torque + we_pec_torque;
-        let shoulder_muscle_torque = se_torque - sf_torque;
-        let elbow_muscle_torque = ee_torque - ef_torque;
-        let wrist_muscle_torque = wf_torque - we_torque;
-        let t216 = shoulder_muscle_torque - p.shoulder_viscosity_nm_s_per_rad * y[3]
-            - (t25 * t43
-                + (t23 * t42 + (t26 * t41 + (t19 * t38 + t24 * t40) - t25 * t36)))
-            - (-(d.c12 * t29) - d.c10 * (p.upper_arm_cm_from_proximal_m * s10)
-                - d.c11 * t29 + t49 + t52 + t53);
-        let t217 = 1.0 / mass_00;
-        let t218 = mass_01 * t217;
-        let t219 = mass_02 * t217;
-        let t220 = mass_11 - mass_00 * t218.powi(2);
-        let t221 = 1.0 / t220;
-        let t222 = t221 * (mass_12 - mass_00 * (t218 * t219));
-        let t223 = 1.0 / (d.mass_22 - mass_00 * t219.powi(2) - t220 * t222.powi(2));
-        let t224 = elbow_muscle_torque - p.elbow_viscosity_nm_s_per_rad * y[4]
-            - (t23 * t43
-                + (t44 + (t19 * t40 + (t5 * s4 + (t6 * s4 + (-2.0 * t30 - t20 * t26))))))
-            - (t49 + t52 + t53) - t216 * t218;
-        let wrist_acceleration = t223
-            * (t51
-                + (wrist_muscle_torque - p.wrist_viscosity_nm_s_per_rad * y[5]
-                    - (t23 * t41 + (t44 + (t9 * s8 - t30)) - t19 * t36)) - t216 * t219
-                - t222 * t224);
-        let elbow_acceleration = t221 * t224 - t222 * wrist_acceleration;
-        let shoulder_acceleration = t216 * t217 - t218 * elbow_acceleration
-            - t219 * wrist_acceleration;
-        let t225 = d.se_k2sec * t59;
-        let t226 = t58 * Mask::select(ph[0].active, -t225, F64s::<L>::splat(0.0));
-        let t227 = t85
-            * Mask::select(ph[1].active, d.sf_k2sec * t86, F64s::<L>::splat(0.0));
-        let t228 = Mask::select(ph[1].active, t227, F64s::<L>::splat(0.0));
-        let t229 = -(d.c12 * (p.forearm_length_m * t48));
-        let t230 = d.c12 * (p.hand_cm_from_proximal_m * (t50 + s8 * (-t45 - t46)));
-        let t231 = -t230;
-        let t232 = -(d.c11 * (p.forearm_cm_from_proximal_m * t48));
-        let t233 = Mask::select(ph[0].active, t226, F64s::<L>::splat(0.0))
-            + (-(d.se_k1pec * (d.se_k2pec * t83)) + d.c64)
-            - (t228 + (p.sf_pesl_nm_per_rad + d.sf_k1pec * (d.sf_k2pec * t109)))
-            - (-(t11 * d.c12) - p.upper_arm_cm_from_proximal_m * c10 * d.c10
-                - t11 * d.c11 + t232 + t231 + t229);
-        let t234 = -(t231 + t232 + t229);
-        let t235 = t234 - t218 * t233;
-        let t236 = t223 * (t230 - t219 * t233 - t222 * t235);
-        let t237 = t221 * t235 - t222 * t236;
-        let t238 = Mask::select(t67, F64s::<L>::splat(0.0), t226);
-        let t239 = Mask::select(t94, F64s::<L>::splat(0.0), t227);
-        let t240 = -t35;
-        let t241 = -(t25 * t35);
-        let t242 = -2.0 * t35;
-        let t243 = t23 * t35;
-        let t244 = -t16 - t15 + t240;
-        let t245 = d.ee_k2sec * t112;
-        let t246 = t111 * Mask::select(ph[2].active, -t245, F64s::<L>::splat(0.0));
-        let t247 = t138
-            * Mask::select(ph[3].active, d.ef_k2sec * t139, F64s::<L>::splat(0.0));
-        let t248 = Mask::select(ph[3].active, t247, F64s::<L>::splat(0.0));
-        let t249 = -t243;
-        let t250 = t19 * t35;
-        let t251 = -t250;
-        let t252 = d.c6 * (-t31 - t32);
-        let t253 = 2.0 * t252;
-        let t254 = t27 + t252;
-        let t255 = t234
-            - (-2.0 * t243
-                + (t19 * (t242 + (-2.0 * t16 + -2.0 * t15)) + t24 * t244 - t26 * t35
-                    + t241) + t241)
-            - (wrist_acceleration * t252
-                + (shoulder_acceleration * (t28 + t253) + elbow_acceleration * t254));
-        let t256 = Mask::select(ph[2].active, t246, F64s::<L>::splat(0.0))
-            + (-(d.ee_k1pec * (d.ee_k2pec * t136)) + d.c65)
-            - (t248 + (p.ef_pesl_nm_per_rad + d.ef_k1pec * (d.ef_k2pec * t162)))
-            - (t54 + (t19 * t244 + (c4 * t5 + c4 * t6)) + t249) + t234
-            - shoulder_acceleration * t254 - t218 * t255;
-        let t257 = t223
-            * (t230 - (t54 + t249 + t251) - shoulder_acceleration * t252 - t219 * t255
-                - t222 * t256);
-        let t258 = t221 * t256 - t222 * t257;
-        let t259 = Mask::select(t120, F64s::<L>::splat(0.0), t246);
-        let t260 = Mask::select(t147, F64s::<L>::splat(0.0), t247);
-        let t261 = -2.0 * t13;
-        let t262 = t261 + t240;
-        let t263 = t240 - t13;
-        let t264 = t13 * t25;
-        let t265 = d.wf_k2sec * t165;
-        let t266 = t164 * Mask::select(ph[4].active, -t265, F64s::<L>::splat(0.0));
-        let t267 = t191
-            * Mask::select(ph[5].active, d.we_k2sec * t192, F64s::<L>::splat(0.0));
-        let t268 = Mask::select(ph[5].active, t267, F64s::<L>::splat(0.0));
-        let t269 = t22 + t252;
-        let t270 = t252 + t21;
-        let t271 = t55
-            - (t25 * t262
-                + (t23 * (t242 + t261)
-                    + (t26 * t263 + (-2.0 * t250 - t24 * t35) + t241)))
-            - (wrist_acceleration * t270
-                + (shoulder_acceleration * (t22 + t253) + elbow_acceleration * t269));
-        let t272 = t20 * elbow_acceleration;
-        let t273 = t55 - (t23 * t262 + (t54 + (-2.0 * t264 - t13 * t26 + t251)))
-            - (shoulder_acceleration * t269 + -2.0 * t272 - t20 * wrist_acceleration)
-            - t218 * t271;
-        let t274 = t223
-            * (t55
-                + (Mask::select(ph[4].active, t266, F64s::<L>::splat(0.0))
-                    + (-(d.wf_k1pec * (d.wf_k2pec * t189)) + d.c66)
-                    - (t268 + (p.we_pesl_nm_per_rad + d.we_k1pec * (d.we_k2pec * t215)))
-                    - (t23 * t263 + (t54 + (c8 * t9 - t264)) + t251))
-                - (shoulder_acceleration * t270 - t272) - t219 * t271 - t222 * t273);
-        let t275 = t221 * t273 - t222 * t274;
-        let t276 = Mask::select(t173, F64s::<L>::splat(0.0), t266);
-        let t277 = Mask::select(t200, F64s::<L>::splat(0.0), t267);
-        let t278 = d.c67 - (y[5] * t42 + y[4] * t38);
-        let t279 = y[5] * t43;
-        let t280 = d.c6 * (y[3] + t2) * t33;
-        let t281 = y[4] * t40;
-        let t282 = -(y[4] * t36);
-        let t283 = y[5] * t41;
-        let t284 = s8 * (d.c8 * (t1 + t2));
-        let t285 = -(t279 + (t280 + (t281 + (s4 * (d.c2 * t12) + s4 * (d.c5 * t12)))))
-            - t218 * t278;
-        let t286 = t223 * (-(t283 + (t280 + t284) + t282) - t219 * t278 - t222 * t285);
-        let t287 = t221 * t285 - t222 * t286;
-        let t288 = t279 + (y[3] * t38 + 2.0 * t281 - y[5] * t36);
-        let t289 = y[3] * d.c6 * t33;
-        let t290 = y[5] * t20;
-        let t291 = -2.0 * t290;
-        let t292 = d.c68
-            - (t289 + (y[3] * t40 + (s4 * (y[3] * d.c2) + (s4 * (y[3] * d.c5) + t291))))
-            + t218 * t288;
-        let t293 = t223
-            * (t219 * t288 - (t289 + (t284 - t290) - y[3] * t36) - t222 * t292);
-        let t294 = t221 * t292 - t222 * t293;
-        let t295 = y[4] * t43 + (y[3] * t42 + (2.0 * t283 + t282));
-        let t296 = y[4] * t20;
-        let t297 = t218 * t295 - (y[3] * t43 + (t289 + (t291 + -2.0 * t296)));
-        let t298 = t223
-            * (d.c69 - (y[3] * t41 + (t289 + (s8 * (t1 * d.c8) - t296))) + t219 * t295
-                - t222 * t297);
-        let t299 = t221 * t297 - t222 * t298;
-        let t300 = t58 * Mask::select(ph[0].active, t225, F64s::<L>::splat(0.0));
-        let t301 = Mask::select(ph[0].active, t300, F64s::<L>::splat(0.0));
-        let t302 = t218 * t301;
-        let t303 = t223 * (t222 * t302 - t219 * t301);
-        let t304 = -(t221 * t302) - t222 * t303;
-        let t305 = Mask::select(
-            t66,
-            F64s::<L>::splat(0.0),
-            p.se_mmax_nm
-                * (se_activation
-                    * (Mask::select(
-                        ph[0].active,
-                        -2.0 * (t63 * (t62 * d.c70)),
-                        F64s::<L>::splat(0.0),
-                    ) + d.c71)),
-        );
-        let t306 = p.se_mvsh * (p.se_mvvm_rad_s * (p.mver * (t305 / p.se_mmax_nm)));
-        let t307 = Mask::select(t67, F64s::<L>::splat(0.0), t300);
-        let t308 = p.mvshl * t306;
-        let t309 = t300 - t305;
-        let t310 = d.c22 * (d.c21 * t305);
-        let t311 = t218 * t228;
-        let t312 = t223 * (t219 * t228 - t222 * t311);
-        let t313 = t221 * t311 - t222 * t312;
-        let t314 = Mask::select(
-            t93,
-            F64s::<L>::splat(0.0),
-            p.sf_mmax_nm
-                * (sf_activation
-                    * (Mask::select(
-                        ph[1].active,
-                        -2.0 * (t90 * (t89 * d.c72)),
-                        F64s::<L>::splat(0.0),
-                    ) + d.c73)),
-        );
-        let t315 = p.sf_mvsh * (p.sf_mvvm_rad_s * (p.mver * (t314 / p.sf_mmax_nm)));
-        let t316 = p.mvshl * t315;
-        let t317 = t227 - t314;
-        let t318 = d.c22 * (d.c31 * t314);
-        let t319 = t111 * Mask::select(ph[2].active, t245, F64s::<L>::splat(0.0));
-        let t320 = Mask::select(ph[2].active, t319, F64s::<L>::splat(0.0));
-        let t321 = t223 * (t222 * t320);
-        let t322 = t221 * t320 + t222 * t321;
-        let t323 = Mask::select(
-            t119,
-            F64s::<L>::splat(0.0),
-            p.ee_mmax_nm
-                * (ee_activation
-                    * (Mask::select(
-                        ph[2].active,
-                        -2.0 * (t116 * (t115 * d.c74)),
-                        F64s::<L>::splat(0.0),
-                    ) + d.c75)),
-        );
-        let t324 = p.ee_mvsh * (p.ee_mvvm_rad_s * (p.mver * (t323 / p.ee_mmax_nm)));
-        let t325 = Mask::select(t120, F64s::<L>::splat(0.0), t319);
-        let t326 = p.mvshl * t324;
-        let t327 = t319 - t323;
-        let t328 = d.c22 * (d.c39 * t323);
-        let t329 = t223 * (t222 * t248);
-        let t330 = -(t221 * t248) - t222 * t329;
-        let t331 = Mask::select(
-            t146,
-            F64s::<L>::splat(0.0),
-            p.ef_mmax_nm
-                * (ef_activation
-                    * (Mask::select(
-                        ph[3].active,
-                        -2.0 * (t143 * (t142 * d.c76)),
-                        F64s::<L>::splat(0.0),
-                    ) + d.c77)),
-        );
-        let t332 = p.ef_mvsh * (p.ef_mvvm_rad_s * (p.mver * (t331 / p.ef_mmax_nm)));
-        let t333 = p.mvshl * t332;
-        let t334 = t247 - t331;
-        let t335 = d.c22 * (d.c46 * t331);
-        let t336 = t164 * Mask::select(ph[4].active, t265, F64s::<L>::splat(0.0));
-        let t337 = t223 * Mask::select(ph[4].active, t336, F64s::<L>::splat(0.0));
-        let t338 = t222 * t337;
-        let t339 = Mask::select(
-            t172,
-            F64s::<L>::splat(0.0),
-            p.wf_mmax_nm
-                * (wf_activation
-                    * (Mask::select(
-                        ph[4].active,
-                        -2.0 * (t169 * (t168 * d.c78)),
-                        F64s::<L>::splat(0.0),
-                    ) + d.c79)),
-        );
-        let t340 = p.wf_mvsh * (p.wf_mvvm_rad_s * (p.mver * (t339 / p.wf_mmax_nm)));
-        let t341 = Mask::select(t173, F64s::<L>::splat(0.0), t336);
-        let t342 = p.mvshl * t340;
-        let t343 = t336 - t339;
-        let t344 = d.c22 * (d.c54 * t339);
-        let t345 = t223 * t268;
-        let t346 = t222 * t345;
-        let t347 = Mask::select(
-            t199,
-            F64s::<L>::splat(0.0),
-            p.we_mmax_nm
-                * (we_activation
-                    * (Mask::select(
-                        ph[5].active,
-                        -2.0 * (t196 * (t195 * d.c80)),
-                        F64s::<L>::splat(0.0),
-                    ) + d.c81)),
-        );
-        let t348 = p.we_mvsh * (p.we_mvvm_rad_s * (p.mver * (t347 / p.we_mmax_nm)));
-        let t349 = p.mvshl * t348;
-        let t350 = t267 - t347;
-        let t351 = d.c22 * (d.c61 * t347);
-        let t352 = Mask::select(
-            ph[0].active,
-            ph[0].amp * (t57 * (-1.0 / ph[0].tau_s)),
-            F64s::<L>::splat(0.0),
-        );
-        let t353 = t60 * (d.se_k1sec * t352);
-        let t354 = Mask::select(
-            ph[1].active,
-            ph[1].amp * (t84 * (-1.0 / ph[1].tau_s)),
-            F64s::<L>::splat(0.0),
-        );
-        let t355 = t87 * (d.sf_k1sec * t354);
-        let t356 = Mask::select(ph[0].active, t353, F64s::<L>::splat(0.0))
-            - Mask::select(ph[1].active, t355, F64s::<L>::splat(0.0));
-        let t357 = Mask::select(
-            ph[2].active,
-            ph[2].amp * (t110 * (-1.0 / ph[2].tau_s)),
-            F64s::<L>::splat(0.0),
-        );
-        let t358 = t113 * (d.ee_k1sec * t357);
-        let t359 = Mask::select(
-            ph[3].active,
-            ph[3].amp * (t137 * (-1.0 / ph[3].tau_s)),
-            F64s::<L>::splat(0.0),
-        );
-        let t360 = t140 * (d.ef_k1sec * t359);
-        let t361 = Mask::select(
-            ph[4].active,
-            ph[4].amp * (t163 * (-1.0 / ph[4].tau_s)),
-            F64s::<L>::splat(0.0),
-        );
-        let t362 = t166 * (d.wf_k1sec * t361);
-        let t363 = Mask::select(
-            ph[5].active,
-            ph[5].amp * (t190 * (-1.0 / ph[5].tau_s)),
-            F64s::<L>::splat(0.0),
-        );
-        let t364 = t193 * (d.we_k1sec * t363);
-        let t365 = Mask::select(ph[2].active, t358, F64s::<L>::splat(0.0))
-            - Mask::select(ph[3].active, t360, F64s::<L>::splat(0.0)) - t218 * t356;
-        let t366 = t223
-            * (Mask::select(ph[4].active, t362, F64s::<L>::splat(0.0))
-                - Mask::select(ph[5].active, t364, F64s::<L>::splat(0.0)) - t219 * t356
-                - t222 * t365);
-        let t367 = t221 * t365 - t222 * t366;
-        let t368 = Mask::select(t66, F64s::<L>::splat(0.0), p.se_mmax_nm * (t64 * t352));
-        let t369 = p.se_mvsh * (p.se_mvvm_rad_s * (p.mver * (t368 / p.se_mmax_nm)));
-        let t370 = Mask::select(t67, F64s::<L>::splat(0.0), t353);
-        let t371 = p.mvshl * t369;
-        let t372 = t353 - t368;
-        let t373 = d.c22 * (d.c21 * t368);
-        let t374 = Mask::select(t93, F64s::<L>::splat(0.0), p.sf_mmax_nm * (t91 * t354));
-        let t375 = p.sf_mvsh * (p.sf_mvvm_rad_s * (p.mver * (t374 / p.sf_mmax_nm)));
-        let t376 = Mask::select(t94, F64s::<L>::splat(0.0), t355);
-        let t377 = p.mvshl * t375;
-        let t378 = t355 - t374;
-        let t379 = d.c22 * (d.c31 * t374);
-        let t380 = Mask::select(
-            t119,
-            F64s::<L>::splat(0.0),
-            p.ee_mmax_nm * (t117 * t357),
-        );
-        let t381 = p.ee_mvsh * (p.ee_mvvm_rad_s * (p.mver * (t380 / p.ee_mmax_nm)));
-        let t382 = Mask::select(t120, F64s::<L>::splat(0.0), t358);
-        let t383 = p.mvshl * t381;
-        let t384 = t358 - t380;
-        let t385 = d.c22 * (d.c39 * t380);
-        let t386 = Mask::select(
-            t146,
-            F64s::<L>::splat(0.0),
-            p.ef_mmax_nm * (t144 * t359),
-        );
-        let t387 = p.ef_mvsh * (p.ef_mvvm_rad_s * (p.mver * (t386 / p.ef_mmax_nm)));
-        let t388 = Mask::select(t147, F64s::<L>::splat(0.0), t360);
-        let t389 = p.mvshl * t387;
-        let t390 = t360 - t386;
-        let t391 = d.c22 * (d.c46 * t386);
-        let t392 = Mask::select(
-            t172,
-            F64s::<L>::splat(0.0),
-            p.wf_mmax_nm * (t170 * t361),
-        );
-        let t393 = p.wf_mvsh * (p.wf_mvvm_rad_s * (p.mver * (t392 / p.wf_mmax_nm)));
-        let t394 = Mask::select(t173, F64s::<L>::splat(0.0), t362);
-        let t395 = p.mvshl * t393;
-        let t396 = t362 - t392;
-        let t397 = d.c22 * (d.c54 * t392);
-        let t398 = Mask::select(
-            t199,
-            F64s::<L>::splat(0.0),
-            p.we_mmax_nm * (t197 * t363),
-        );
-        let t399 = p.we_mvsh * (p.we_mvvm_rad_s * (p.mver * (t398 / p.we_mmax_nm)));
-        let t400 = Mask::select(t200, F64s::<L>::splat(0.0), t364);
-        let t401 = p.mvshl * t399;
-        let t402 = t364 - t398;
-        let t403 = d.c22 * (d.c61 * t398);
-        dy[0] = y[3];
-        dy[1] = y[4];
-        dy[2] = y[5];
-        dy[3] = shoulder_acceleration;
-        dy[4] = elbow_acceleration;
-        dy[5] = wrist_acceleration;
-        dy[6] = se_cc_velocity;
-        dy[7] = sf_cc_velocity;
-        dy[8] = ee_cc_velocity;
-        dy[9] = ef_cc_velocity;
-        dy[10] = wf_cc_velocity;
-        dy[11] = we_cc_velocity;
-        jac[3] = t217 * t233 - t218 * t237 - t219 * t236;
-        jac[4] = t237;
-        jac[5] = t236;
-        jac[6] = Mask::select(
-            ph[0].active,
-            Mask::select(
-                t81,
-                -(se_bh * t238) / t70 - t71 * (t238 / t70),
-                Mask::select(
-                    t80,
-                    -(t72 * (t226 / t74 - t75 * (-t226 / t74))),
-                    -(t72 * (t226 / t77)),
-                ),
-            ),
-            F64s::<L>::splat(0.0),
-        );
-        jac[7] = Mask::select(
-            ph[1].active,
-            Mask::select(
-                t108,
-                -(sf_bh * t239) / t97 - t98 * (t239 / t97),
-                Mask::select(
-                    t107,
-                    -(t99 * (t227 / t101 - t102 * (-t227 / t101))),
-                    -(t99 * (t227 / t104)),
-                ),
-            ),
-            F64s::<L>::splat(0.0),
-        );
-        jac[15] = t217 * t255 - t218 * t258 - t219 * t257;
-        jac[16] = t258;
-        jac[17] = t257;
-        jac[20] = Mask::select(
-            ph[2].active,
-            Mask::select(
-                t134,
-                -(ee_bh * t259) / t123 - t124 * (t259 / t123),
-                Mask::select(
-                    t133,
-                    -(t125 * (t246 / t127 - t128 * (-t246 / t127))),
-                    -(t125 * (t246 / t130)),
-                ),
-            ),
-            F64s::<L>::splat(0.0),
-        );
-        jac[21] = Mask::select(
-            ph[3].active,
-            Mask::select(
-                t161,
-                -(ef_bh * t260) / t150 - t151 * (t260 / t150),
-                Mask::select(
-                    t160,
-                    -(t152 * (t247 / t154 - t155 * (-t247 / t154))),
-                    -(t152 * (t247 / t157)),
-                ),
-            ),
-            F64s::<L>::splat(0.0),
-        );
-        jac[27] = t217 * t271 - t218 * t275 - t219 * t274;
-        jac[28] = t275;
-        jac[29] = t274;
-        jac[34] = Mask::select(
-            ph[4].active,
-            Mask::select(
-                t187,
-                -(wf_bh * t276) / t176 - t177 * (t276 / t176),
-                Mask::select(
-                    t186,
-                    -(t178 * (t266 / t180 - t181 * (-t266 / t180))),
-                    -(t178 * (t266 / t183)),
-                ),
-            ),
-            F64s::<L>::splat(0.0),
-        );
-        jac[35] = Mask::select(
-            ph[5].active,
-            Mask::select(
-                t214,
-                -(we_bh * t277) / t203 - t204 * (t277 / t203),
-                Mask::select(
-                    t213,
-                    -(t205 * (t267 / t207 - t208 * (-t267 / t207))),
-                    -(t205 * (t267 / t210)),
-                ),
-            ),
-            F64s::<L>::splat(0.0),
-        );
-        jac[36] = F64s::<L>::splat(1.0);
-        jac[39] = t217 * t278 - t218 * t287 - t219 * t286;
-        jac[40] = t287;
-        jac[41] = t286;
-        jac[42] = Mask::select(
-            ph[0].active,
-            F64s::<L>::splat(0.0),
-            F64s::<L>::splat(1.0),
-        );
-        jac[43] = Mask::select(
-            ph[1].active,
-            F64s::<L>::splat(0.0),
-            F64s::<L>::splat(-1.0),
-        );
-        jac[49] = F64s::<L>::splat(1.0);
-        jac[51] = -(t217 * t288) - t218 * t294 - t219 * t293;
-        jac[52] = t294;
-        jac[53] = t293;
-        jac[56] = Mask::select(
-            ph[2].active,
-            F64s::<L>::splat(0.0),
-            F64s::<L>::splat(1.0),
-        );
-        jac[57] = Mask::select(
-            ph[3].active,
-            F64s::<L>::splat(0.0),
-            F64s::<L>::splat(-1.0),
-        );
-        jac[62] = F64s::<L>::splat(1.0);
-        jac[63] = -(t217 * t295) - t218 * t299 - t219 * t298;
-        jac[64] = t299;
-        jac[65] = t298;
-        jac[70] = Mask::select(
-            ph[4].active,
-            F64s::<L>::splat(0.0),
-            F64s::<L>::splat(1.0),
-        );
-        jac[71] = Mask::select(
-            ph[5].active,
-            F64s::<L>::splat(0.0),
-            F64s::<L>::splat(-1.0),
-        );
-        jac[75] = t217 * t301 - t218 * t304 - t219 * t303;
-        jac[76] = t304;
-        jac[77] = t303;
-        jac[78] = Mask::select(
-            ph[0].active,
-            Mask::select(
-                t81,
-                (t69 * t306 + se_bh * (t305 - t307)) / t70
-                    - t71 * ((t307 + p.se_mvsh * t305) / t70),
-                Mask::select(
-                    t80,
-                    -(t75 * t308 + t72 * (t309 / t74 - t75 * ((t310 - t309) / t74))),
-                    -(t79 * t308
-                        + t72
-                            * ((t309 - p.lengthening_pole_fraction * t310) / t77
-                                - t78 * (d.c24 * t310 / t77))),
-                ),
-            ),
-            F64s::<L>::splat(0.0),
-        );
-        jac[87] = -(t217 * t228) - t218 * t313 - t219 * t312;
-        jac[88] = t313;
-        jac[89] = t312;
-        jac[91] = Mask::select(
-            ph[1].active,
-            Mask::select(
-                t108,
-                (t96 * t315 + sf_bh * (t314 - t239)) / t97
-                    - t98 * ((t239 + p.sf_mvsh * t314) / t97),
-                Mask::select(
-                    t107,
-                    -(t102 * t316 + t99 * (t317 / t101 - t102 * ((t318 - t317) / t101))),
-                    -(t106 * t316
-                        + t99
-                            * ((t317 - p.lengthening_pole_fraction * t318) / t104
-                                - t105 * (d.c24 * t318 / t104))),
-                ),
-            ),
-            F64s::<L>::splat(0.0),
-        );
-        jac[99] = t219 * t321 - t218 * t322;
-        jac[100] = t322;
-        jac[101] = -t321;
-        jac[104] = Mask::select(
-            ph[2].active,
-            Mask::select(
-                t134,
-                (t122 * t324 + ee_bh * (t323 - t325)) / t123
-                    - t124 * ((t325 + p.ee_mvsh * t323) / t123),
-                Mask::select(
-                    t133,
-                    -(t128 * t326
-                        + t125 * (t327 / t127 - t128 * ((t328 - t327) / t127))),
-                    -(t132 * t326
-                        + t125
-                            * ((t327 - p.lengthening_pole_fraction * t328) / t130
-                                - t131 * (d.c24 * t328 / t130))),
-                ),
-            ),
-            F64s::<L>::splat(0.0),
-        );
-        jac[111] = -(t218 * t330) - t219 * t329;
-        jac[112] = t330;
-        jac[113] = t329;
-        jac[117] = Mask::select(
-            ph[3].active,
-            Mask::select(
-                t161,
-                (t149 * t332 + ef_bh * (t331 - t260)) / t150
-                    - t151 * ((t260 + p.ef_mvsh * t331) / t150),
-                Mask::select(
-                    t160,
-                    -(t155 * t333
-                        + t152 * (t334 / t154 - t155 * ((t335 - t334) / t154))),
-                    -(t159 * t333
-                        + t152
-                            * ((t334 - p.lengthening_pole_fraction * t335) / t157
-                                - t158 * (d.c24 * t335 / t157))),
-                ),
-            ),
-            F64s::<L>::splat(0.0),
-        );
-        jac[123] = t218 * t338 - t219 * t337;
-        jac[124] = -t338;
-        jac[125] = t337;
-        jac[130] = Mask::select(
-            ph[4].active,
-            Mask::select(
-                t187,
-                (t175 * t340 + wf_bh * (t339 - t341)) / t176
-                    - t177 * ((t341 + p.wf_mvsh * t339) / t176),
-                Mask::select(
-                    t186,
-                    -(t181 * t342
-                        + t178 * (t343 / t180 - t181 * ((t344 - t343) / t180))),
-                    -(t185 * t342
-                        + t178
-                            * ((t343 - p.lengthening_pole_fraction * t344) / t183
-                                - t184 * (d.c24 * t344 / t183))),
-                ),
-            ),
-            F64s::<L>::splat(0.0),
-        );
-        jac[135] = t219 * t345 - t218 * t346;
-        jac[136] = t346;
-        jac[137] = -t345;
-        jac[143] = Mask::select(
-            ph[5].active,
-            Mask::select(
-                t214,
-                (t202 * t348 + we_bh * (t347 - t277)) / t203
-                    - t204 * ((t277 + p.we_mvsh * t347) / t203),
-                Mask::select(
-                    t213,
-                    -(t208 * t349
-                        + t205 * (t350 / t207 - t208 * ((t351 - t350) / t207))),
-                    -(t212 * t349
-                        + t205
-                            * ((t350 - p.lengthening_pole_fraction * t351) / t210
-                                - t211 * (d.c24 * t351 / t210))),
-                ),
-            ),
-            F64s::<L>::splat(0.0),
-        );
-        dfdt[3] = t217 * t356 - t218 * t367 - t219 * t366;
-        dfdt[4] = t367;
-        dfdt[5] = t366;
-        dfdt[6] = Mask::select(
-            ph[0].active,
-            Mask::select(
-                t81,
-                (t69 * t369 + se_bh * (t368 - t370)) / t70
-                    - t71 * ((t370 + p.se_mvsh * t368) / t70),
-                Mask::select(
-                    t80,
-                    -(t75 * t371 + t72 * (t372 / t74 - t75 * ((t373 - t372) / t74))),
-                    -(t79 * t371
-                        + t72
-                            * ((t372 - p.lengthening_pole_fraction * t373) / t77
-                                - t78 * (d.c24 * t373 / t77))),
-                ),
-            ),
-            F64s::<L>::splat(0.0),
-        );
-        dfdt[7] = Mask::select(
-            ph[1].active,
-            Mask::select(
-                t108,
-                (t96 * t375 + sf_bh * (t374 - t376)) / t97
-                    - t98 * ((t376 + p.sf_mvsh * t374) / t97),
-                Mask::select(
-                    t107,
-                    -(t102 * t377 + t99 * (t378 / t101 - t102 * ((t379 - t378) / t101))),
-                    -(t106 * t377
-                        + t99
-                            * ((t378 - p.lengthening_pole_fraction * t379) / t104
-                                - t105 * (d.c24 * t379 / t104))),
-                ),
-            ),
-            F64s::<L>::splat(0.0),
-        );
-        dfdt[8] = Mask::select(
-            ph[2].active,
-            Mask::select(
-                t134,
-                (t122 * t381 + ee_bh * (t380 - t382)) / t123
-                    - t124 * ((t382 + p.ee_mvsh * t380) / t123),
-                Mask::select(
-                    t133,
-                    -(t128 * t383
-                        + t125 * (t384 / t127 - t128 * ((t385 - t384) / t127))),
-                    -(t132 * t383
-                        + t125
-                            * ((t384 - p.lengthening_pole_fraction * t385) / t130
-                                - t131 * (d.c24 * t385 / t130))),
-                ),
-            ),
-            F64s::<L>::splat(0.0),
-        );
-        dfdt[9] = Mask::select(
-            ph[3].active,
-            Mask::select(
-                t161,
-                (t149 * t387 + ef_bh * (t386 - t388)) / t150
-                    - t151 * ((t388 + p.ef_mvsh * t386) / t150),
-                Mask::select(
-                    t160,
-                    -(t155 * t389
-                        + t152 * (t390 / t154 - t155 * ((t391 - t390) / t154))),
-                    -(t159 * t389
-                        + t152
-                            * ((t390 - p.lengthening_pole_fraction * t391) / t157
-                                - t158 * (d.c24 * t391 / t157))),
-                ),
-            ),
-            F64s::<L>::splat(0.0),
-        );
-        dfdt[10] = Mask::select(
-            ph[4].active,
-            Mask::select(
-                t187,
-                (t175 * t393 + wf_bh * (t392 - t394)) / t176
-                    - t177 * ((t394 + p.wf_mvsh * t392) / t176),
-                Mask::select(
-                    t186,
-                    -(t181 * t395
-                        + t178 * (t396 / t180 - t181 * ((t397 - t396) / t180))),
-                    -(t185 * t395
-                        + t178
-                            * ((t396 - p.lengthening_pole_fraction * t397) / t183
-                                - t184 * (d.c24 * t397 / t183))),
-                ),
-            ),
-            F64s::<L>::splat(0.0),
-        );
-        dfdt[11] = Mask::select(
-            ph[5].active,
-            Mask::select(
-                t214,
-                (t202 * t399 + we_bh * (t398 - t400)) / t203
-                    - t204 * ((t400 + p.we_mvsh * t398) / t203),
-                Mask::select(
-                    t213,
-                    -(t208 * t401
-                        + t205 * (t402 / t207 - t208 * ((t403 - t402) / t207))),
-                    -(t212 * t401
-                        + t205
-                            * ((t402 - p.lengthening_pole_fraction * t403) / t210
-                                - t211 * (d.c24 * t403 / t210))),
-                ),
-            ),
-            F64s::<L>::splat(0.0),
-        );
+        ))
+            .0;
     }
     /// Muscle and joint quantities at (t, y).
     pub fn outputs(
@@ -5669,6 +4592,156 @@ impl Arm {
             + p.we_pesl_nm_per_rad * t4;
         let we_torque = we_sec_torque + we_pec_torque;
         [se_torque, sf_torque, ee_torque, ef_torque, wf_torque, we_torque]
+    }
+    /// [`Arm::muscle_torques`] at `L` instants (or throws) at once:
+    /// `torque_nm[m][l]` (N·m) at (t[l], y[·][l]) with the phases of lane l.
+    #[inline]
+    pub fn muscle_torques_lanes<const L: usize>(
+        &self,
+        t: &[f64; L],
+        y: &[[f64; L]; DIM],
+        ph: &[MusclePhaseLanes<L>; N_MUSCLES],
+        torque_nm: &mut [[f64; L]; N_MUSCLES],
+    ) {
+        let (p, d) = (&self.p, &self.d);
+        let t = F64s(*t);
+        let y: [F64s<L>; DIM] = std::array::from_fn(|k| F64s(y[k]));
+        let t1 = -t;
+        let se_activation = Mask::select(
+            ph[0].active,
+            ph[0].base + ph[0].amp * ((ph[0].t0_s + t1) / ph[0].tau_s).exp(),
+            F64s::<L>::splat(0.0),
+        );
+        let se_sec_stretch = y[6] - y[0];
+        let se_sec_torque_active = se_activation * d.se_k1sec
+            * (-1.0
+                + Mask::select(
+                    ph[0].active,
+                    (se_sec_stretch * d.se_k2sec).exp(),
+                    F64s::<L>::splat(1.0),
+                ));
+        let se_sec_torque = Mask::select(
+            ph[0].active,
+            se_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
+        let t2 = y[0] + d.c18;
+        let se_pec_torque = d.se_k1pec * (-1.0 + (-(t2 * d.se_k2pec)).exp())
+            - p.se_pesl_nm_per_rad * t2;
+        let se_torque = se_sec_torque + se_pec_torque;
+        let sf_activation = Mask::select(
+            ph[1].active,
+            ph[1].base + ph[1].amp * ((ph[1].t0_s + t1) / ph[1].tau_s).exp(),
+            F64s::<L>::splat(0.0),
+        );
+        let sf_sec_stretch = y[0] + y[7];
+        let sf_sec_torque_active = sf_activation * d.sf_k1sec
+            * (-1.0
+                + Mask::select(
+                    ph[1].active,
+                    (sf_sec_stretch * d.sf_k2sec).exp(),
+                    F64s::<L>::splat(1.0),
+                ));
+        let sf_sec_torque = Mask::select(
+            ph[1].active,
+            sf_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
+        let sf_pec_torque = d.sf_k1pec * (-1.0 + (t2 * d.sf_k2pec).exp())
+            + p.sf_pesl_nm_per_rad * t2;
+        let sf_torque = sf_sec_torque + sf_pec_torque;
+        let ee_activation = Mask::select(
+            ph[2].active,
+            ph[2].base + ph[2].amp * ((ph[2].t0_s + t1) / ph[2].tau_s).exp(),
+            F64s::<L>::splat(0.0),
+        );
+        let ee_sec_stretch = y[8] - y[1];
+        let ee_sec_torque_active = ee_activation * d.ee_k1sec
+            * (-1.0
+                + Mask::select(
+                    ph[2].active,
+                    (ee_sec_stretch * d.ee_k2sec).exp(),
+                    F64s::<L>::splat(1.0),
+                ));
+        let ee_sec_torque = Mask::select(
+            ph[2].active,
+            ee_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
+        let t3 = y[1] + d.c36;
+        let ee_pec_torque = d.ee_k1pec * (-1.0 + (-(t3 * d.ee_k2pec)).exp())
+            - p.ee_pesl_nm_per_rad * t3;
+        let ee_torque = ee_sec_torque + ee_pec_torque;
+        let ef_activation = Mask::select(
+            ph[3].active,
+            ph[3].base + ph[3].amp * ((ph[3].t0_s + t1) / ph[3].tau_s).exp(),
+            F64s::<L>::splat(0.0),
+        );
+        let ef_sec_stretch = y[1] + y[9];
+        let ef_sec_torque_active = ef_activation * d.ef_k1sec
+            * (-1.0
+                + Mask::select(
+                    ph[3].active,
+                    (ef_sec_stretch * d.ef_k2sec).exp(),
+                    F64s::<L>::splat(1.0),
+                ));
+        let ef_sec_torque = Mask::select(
+            ph[3].active,
+            ef_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
+        let ef_pec_torque = d.ef_k1pec * (-1.0 + (t3 * d.ef_k2pec).exp())
+            + p.ef_pesl_nm_per_rad * t3;
+        let ef_torque = ef_sec_torque + ef_pec_torque;
+        let wf_activation = Mask::select(
+            ph[4].active,
+            ph[4].base + ph[4].amp * ((ph[4].t0_s + t1) / ph[4].tau_s).exp(),
+            F64s::<L>::splat(0.0),
+        );
+        let wf_sec_stretch = y[10] - y[2];
+        let wf_sec_torque_active = wf_activation * d.wf_k1sec
+            * (-1.0
+                + Mask::select(
+                    ph[4].active,
+                    (wf_sec_stretch * d.wf_k2sec).exp(),
+                    F64s::<L>::splat(1.0),
+                ));
+        let wf_sec_torque = Mask::select(
+            ph[4].active,
+            wf_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
+        let t4 = y[2] + d.c51;
+        let wf_pec_torque = d.wf_k1pec * (-1.0 + (-(t4 * d.wf_k2pec)).exp())
+            - p.wf_pesl_nm_per_rad * t4;
+        let wf_torque = wf_sec_torque + wf_pec_torque;
+        let we_activation = Mask::select(
+            ph[5].active,
+            ph[5].base + ph[5].amp * ((ph[5].t0_s + t1) / ph[5].tau_s).exp(),
+            F64s::<L>::splat(0.0),
+        );
+        let we_sec_stretch = y[2] + y[11];
+        let we_sec_torque_active = we_activation * d.we_k1sec
+            * (-1.0
+                + Mask::select(
+                    ph[5].active,
+                    (we_sec_stretch * d.we_k2sec).exp(),
+                    F64s::<L>::splat(1.0),
+                ));
+        let we_sec_torque = Mask::select(
+            ph[5].active,
+            we_sec_torque_active,
+            F64s::<L>::splat(0.0),
+        );
+        let we_pec_torque = d.we_k1pec * (-1.0 + (t4 * d.we_k2pec).exp())
+            + p.we_pesl_nm_per_rad * t4;
+        let we_torque = we_sec_torque + we_pec_torque;
+        torque_nm[0] = (se_torque).0;
+        torque_nm[1] = (sf_torque).0;
+        torque_nm[2] = (ee_torque).0;
+        torque_nm[3] = (ef_torque).0;
+        torque_nm[4] = (wf_torque).0;
+        torque_nm[5] = (we_torque).0;
     }
     /// (kinetic, potential) energy of the chain (J); potential is zero at
     /// shoulder height.

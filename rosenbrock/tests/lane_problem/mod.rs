@@ -6,12 +6,29 @@
 //!
 //! [`Throw`] is the scalar [`System`]; [`LaneThrows`] wraps it as a [`LaneSystem`] by
 //! calling the scalar functions lane by lane, so its values are bitwise the scalar ones.
+//! [`Combined`] is the same with its own [`LaneSystem::derivatives`], as a generated
+//! model that computes f, J and ∂f/∂t in one function would have.
 #![allow(dead_code)]
 // Index loops over several state arrays at once read like the equations.
 #![allow(clippy::needless_range_loop)]
 
 use rosenbrock::linalg::MechanicalBlocks;
 use rosenbrock::{IntegrationError, LaneSystem, LaneTask, Rosenbrock, Stats, System};
+use std::cell::Cell;
+
+/// Lane-wide calls of each function of a lane system, as seen by the system.
+#[derive(Default)]
+pub struct Calls {
+    pub rhs: Cell<usize>,
+    pub jacobian: Cell<usize>,
+    pub time_derivative: Cell<usize>,
+    /// Calls of an overriding `derivatives` (the default is not seen).
+    pub derivatives: Cell<usize>,
+}
+
+fn bump(c: &Cell<usize>) {
+    c.set(c.get() + 1);
+}
 
 /// States: 3 positions, 3 velocities, 6 muscles.
 pub const N: usize = 12;
@@ -309,6 +326,7 @@ pub struct LaneThrows<const L: usize> {
     pub finished: usize,
     /// Sum of the final states (a checksum when not recording).
     pub checksum: f64,
+    pub calls: Calls,
 }
 
 impl<const L: usize> LaneThrows<L> {
@@ -325,6 +343,7 @@ impl<const L: usize> LaneThrows<L> {
             record: true,
             finished: 0,
             checksum: 0.0,
+            calls: Calls::default(),
         }
     }
 
@@ -342,10 +361,40 @@ impl<const L: usize> LaneThrows<L> {
     fn lane_y(y: &[[f64; L]; N], l: usize) -> [f64; N] {
         std::array::from_fn(|k| y[k][l])
     }
+
+    /// f, J and ∂f/∂t of lane `l` (an idle lane's outputs are left as they are).
+    fn lane_derivatives(
+        &self,
+        l: usize,
+        t: &[f64; L],
+        y: &[[f64; L]; N],
+        dy: &mut [[f64; L]; N],
+        jac: &mut [[[f64; L]; N]; N],
+        dfdt: &mut [[f64; L]; N],
+    ) {
+        let Some(sys) = self.sys(l) else { return };
+        let yl = Self::lane_y(y, l);
+        let mut d = [0.0; N];
+        sys.rhs(t[l], &yl, &mut d);
+        let mut j = [0.0; N * N];
+        sys.jacobian(t[l], &yl, &mut j);
+        let mut ft = [0.0; N];
+        sys.time_derivative(t[l], &yl, &d, &mut ft);
+        for k in 0..N {
+            dy[k][l] = d[k];
+            dfdt[k][l] = ft[k];
+        }
+        for c in 0..N {
+            for r in 0..N {
+                jac[c][r][l] = j[r + c * N];
+            }
+        }
+    }
 }
 
 impl<const L: usize> LaneSystem<N, L> for LaneThrows<L> {
     fn rhs(&self, t: &[f64; L], y: &[[f64; L]; N], dy: &mut [[f64; L]; N]) {
+        bump(&self.calls.rhs);
         for l in 0..L {
             let Some(sys) = self.sys(l) else { continue };
             let yl = Self::lane_y(y, l);
@@ -358,6 +407,7 @@ impl<const L: usize> LaneSystem<N, L> for LaneThrows<L> {
     }
 
     fn jacobian(&self, t: &[f64; L], y: &[[f64; L]; N], jac: &mut [[[f64; L]; N]; N]) {
+        bump(&self.calls.jacobian);
         for l in 0..L {
             let Some(sys) = self.sys(l) else { continue };
             let yl = Self::lane_y(y, l);
@@ -372,6 +422,7 @@ impl<const L: usize> LaneSystem<N, L> for LaneThrows<L> {
     }
 
     fn time_derivative(&self, t: &[f64; L], y: &[[f64; L]; N], dfdt: &mut [[f64; L]; N]) {
+        bump(&self.calls.time_derivative);
         for l in 0..L {
             let Some(sys) = self.sys(l) else { continue };
             let yl = Self::lane_y(y, l);
@@ -436,5 +487,72 @@ impl<const L: usize> LaneSystem<N, L> for LaneThrows<L> {
                 result,
             });
         }
+    }
+}
+
+/// [`LaneThrows`] with its own [`LaneSystem::derivatives`]: one pass over the lanes that
+/// evaluates f, J and ∂f/∂t of each lane together, without calling `rhs`, `jacobian` or
+/// `time_derivative` (so [`Calls`] tells which entry the driver used). The values are
+/// the scalar ones, so no result may change. It also checks that `jac` and `dfdt`
+/// arrive zeroed, as documented.
+pub struct Combined<const L: usize>(pub LaneThrows<L>);
+
+impl<const L: usize> LaneSystem<N, L> for Combined<L> {
+    fn rhs(&self, t: &[f64; L], y: &[[f64; L]; N], dy: &mut [[f64; L]; N]) {
+        self.0.rhs(t, y, dy)
+    }
+
+    fn jacobian(&self, t: &[f64; L], y: &[[f64; L]; N], jac: &mut [[[f64; L]; N]; N]) {
+        self.0.jacobian(t, y, jac)
+    }
+
+    fn time_derivative(&self, t: &[f64; L], y: &[[f64; L]; N], dfdt: &mut [[f64; L]; N]) {
+        self.0.time_derivative(t, y, dfdt)
+    }
+
+    fn derivatives(
+        &self,
+        t: &[f64; L],
+        y: &[[f64; L]; N],
+        dy: &mut [[f64; L]; N],
+        jac: &mut [[[f64; L]; N]; N],
+        dfdt: &mut [[f64; L]; N],
+    ) {
+        bump(&self.0.calls.derivatives);
+        assert!(
+            jac.iter().flatten().flatten().all(|&v| v.to_bits() == 0),
+            "jac arrives zeroed"
+        );
+        assert!(
+            dfdt.iter().flatten().all(|&v| v.to_bits() == 0),
+            "dfdt arrives zeroed"
+        );
+        for l in 0..L {
+            self.0.lane_derivatives(l, t, y, dy, jac, dfdt);
+        }
+    }
+
+    fn breakpoints(&self, lane: usize) -> &[f64] {
+        self.0.breakpoints(lane)
+    }
+
+    fn enter_piece(&mut self, lane: usize, t: f64, y: &mut [f64; N]) {
+        self.0.enter_piece(lane, t, y)
+    }
+
+    fn load(&mut self, lane: usize) -> Option<LaneTask<N>> {
+        self.0.load(lane)
+    }
+
+    fn sample_times(&self, lane: usize) -> &[f64] {
+        self.0.sample_times(lane)
+    }
+
+    fn observe(&mut self, lane: usize, t: f64, y: &[f64; N]) {
+        self.0.observe(lane, t, y)
+    }
+
+    fn finish(&mut self, lane: usize, y: &[f64; N], result: Result<Stats, IntegrationError>) {
+        self.0.finish(lane, y, result)
     }
 }
