@@ -176,7 +176,7 @@ fn bench(c: &mut Criterion) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let file = root.join("experiments/chapter3/SHORT1.ron");
     let mut exp = parse_experiment(&std::fs::read_to_string(&file).unwrap(), &file).unwrap();
-    exp.solver.rtol = 2e-4;
+    exp.solver.rtol = 1e-4;
     let plan = Plan::new(exp, file.parent().unwrap()).unwrap();
     // The accuracy of this batch: every 77th throw against rtol 1e-12.
     let fast = batch::solver_of(&plan).unwrap();
@@ -189,7 +189,7 @@ fn bench(c: &mut Criterion) {
         .fold(0.0, f64::max);
     let dir = std::env::temp_dir().join(format!("throwsim-bench-{}", std::process::id()));
     let name = format!(
-        "4,913-throw batch (SHORT1, Rodas5P rtol 2e-4, {} SIMD lanes; worst range error of 64 throws {worst:.1e} m)",
+        "4,913-throw batch (SHORT1, Rodas5P rtol 1e-4, {} SIMD lanes; worst range error of 64 throws {worst:.1e} m)",
         runtime::lane_throws::LANES
     );
     eprintln!("{name}");

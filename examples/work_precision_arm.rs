@@ -61,6 +61,9 @@ pub const MIN_SECONDS: f64 = 0.4;
 pub enum Solver {
     /// This project's Rosenbrock integrator.
     Ours(Method),
+    /// The same, 8 throws at a time in SIMD lanes (`runtime::lane_throws`, what `batch`
+    /// runs); timed over `LANE_THROWS` copies of the throw, reported per throw.
+    OursLanes(Method),
     /// A diffsol method.
     Diffsol(DsMethod, JacMode),
     /// Classical RK4, fixed step (h given as the "tolerance").
@@ -89,6 +92,11 @@ impl Solver {
     pub fn name(&self) -> String {
         match self {
             Solver::Ours(m) => format!("ours {}", m.tableau().name),
+            Solver::OursLanes(m) => format!(
+                "ours {}, {} SIMD lanes",
+                m.tableau().name,
+                runtime::lane_throws::LANES
+            ),
             Solver::Diffsol(m, j) => {
                 let base = match m {
                     DsMethod::Bdf => "diffsol BDF",
@@ -325,6 +333,17 @@ pub fn diffsol_throw(
         pieces: Vec::new(),
     };
     Ok((evaluate(model, &system, &traj, 1), work))
+}
+
+/// Throws per timing of the lane engine.
+pub const LANE_THROWS: usize = 64;
+
+/// `LANE_THROWS` copies of the throw in SIMD lanes; the first one's result.
+pub fn our_lane_throws(model: &Model, method: Method, rtol: f64) -> Result<Throw, String> {
+    let solver = Rosenbrock::new(method, Options::tolerances(rtol, rtol * 1e-2));
+    let copies: Vec<&Model> = vec![model; LANE_THROWS];
+    let mut all = runtime::lane_throws::simulate_many(&copies, &solver);
+    all.swap_remove(0).map_err(|e| e.to_string())
 }
 
 /// One throw with our integrator: exactly what `throwsim throw --method M --rtol R` runs.
@@ -581,7 +600,7 @@ fn hires_table(tolerances: &[f64]) -> Vec<Row> {
                 || match solver {
                     Solver::Ours(m) => hires_ours(m, rtol),
                     Solver::Diffsol(m, j) => hires_diffsol(m, j, rtol),
-                    Solver::Rk4 => unreachable!(),
+                    Solver::OursLanes(_) | Solver::Rk4 => unreachable!("the arm only"),
                 },
                 2.0,
             );
@@ -679,8 +698,7 @@ fn print_matched(rows: &[Row], solvers: &[Solver], targets: &[f64], unit: &str, 
     }
 }
 
-fn print_ratios(rows: &[Row], targets: &[f64], unit: &str) {
-    let ours: Vec<Solver> = OURS.iter().map(|&m| Solver::Ours(m)).collect();
+fn print_ratios(rows: &[Row], ours: &[Solver], targets: &[f64], unit: &str) {
     let theirs: Vec<Solver> = rows
         .iter()
         .map(|r| r.solver)
@@ -704,7 +722,7 @@ fn print_ratios(rows: &[Row], targets: &[f64], unit: &str) {
         print!("---:|");
     }
     println!();
-    for o in &ours {
+    for o in ours {
         for th in &theirs {
             print!("| {} | {} |", o.name(), th.name());
             for &t in targets {
@@ -744,7 +762,8 @@ fn main() {
     let hires_targets = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9];
     print_matched(&hires, &hires_solvers, &hires_targets, "", false);
     println!();
-    print_ratios(&hires, &hires_targets, "");
+    let hires_ours: Vec<Solver> = OURS.iter().map(|&m| Solver::Ours(m)).collect();
+    print_ratios(&hires, &hires_ours, &hires_targets, "");
 
     // --- The arm: reference ----------------------------------------------------------------
     println!("\n## One throw of the bundled arm (thesis optimal schedule), atol = rtol / 100\n");
@@ -772,6 +791,8 @@ fn main() {
         1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8, 1e-9, 1e-10,
     ];
     let mut solvers: Vec<Solver> = OURS.iter().map(|&m| Solver::Ours(m)).collect();
+    solvers.push(Solver::OursLanes(Method::Rodas5P));
+    let ours = solvers.clone();
     solvers.extend(THEIRS.iter().map(|&m| Solver::Diffsol(m, JacMode::Cached)));
     let mut rows = Vec::new();
     for &s in &solvers {
@@ -785,11 +806,19 @@ fn main() {
                         let w = our_work(&t.work);
                         (t, w)
                     }),
+                    Solver::OursLanes(m) => our_lane_throws(&model, m, rtol).map(|t| {
+                        let w = our_work(&t.work);
+                        (t, w)
+                    }),
                     Solver::Diffsol(m, j) => diffsol_throw(&model, &arm, m, j, rtol),
                     Solver::Rk4 => unreachable!(),
                 },
                 3.0,
             );
+            let seconds = match s {
+                Solver::OursLanes(_) => seconds / LANE_THROWS as f64,
+                _ => seconds,
+            };
             let (result, work) = match r {
                 Ok((t, w)) => (Ok((t.range_m - reference.range_m).abs()), w),
                 Err(e) => (Err(e), Work::default()),
@@ -858,5 +887,5 @@ fn main() {
         None => println!("\nRK4: no step run reaches ≤ 1 mm."),
     }
     println!();
-    print_ratios(&rows, &targets, "m");
+    print_ratios(&rows, &ours, &targets, "m");
 }
