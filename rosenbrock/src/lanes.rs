@@ -93,11 +93,14 @@
 //!
 //! # Cost
 //!
-//! `benches/lanes.rs` (the 12-state test problem of `tests/lanes.rs`, 64 tasks of ~200
-//! steps, Rodas5P, default SSE2 target): the driver's own time per task-step (outside
-//! f, J and ∂f/∂t) is about 1.27 µs on the scalar path, 1.33 µs at L = 1, 0.75 µs at
-//! L = 4 and 0.73 µs at L = 8; 93–97 % of the lanes of each lane-wide f call serve a
-//! task (the rest are probe calls and the end of the supply).
+//! `cargo bench -p rosenbrock --bench lanes -- zzznomatch` (the 12-state test problem of
+//! `tests/lanes.rs`, 64 tasks, 13,050 accepted Rodas5P steps; `-C target-cpu=native` on a
+//! 2-core Rocket Lake Xeon; the filter skips criterion's groups and keeps the printed
+//! split): the driver's own time per task-step (outside f, J and ∂f/∂t, whose lane
+//! versions here are the scalar ones called per lane) is 1.44 µs on the scalar path,
+//! 1.33 µs at L = 1, 0.58 µs at L = 4 and 0.49 µs at L = 8 (Rodas4: 1.10, 1.01, 0.48,
+//! 0.41 µs). 92.5 % (L = 8) to 96.5 % (L = 4) of the lanes of each lane-wide f call serve
+//! a task; the rest are starting-step probes and the end of the supply.
 //!
 //! [`MechanicalBlocks`]: crate::linalg::MechanicalBlocks
 
