@@ -105,9 +105,9 @@
 //! [`MechanicalBlocks`]: crate::linalg::MechanicalBlocks
 
 use crate::error::{ErrorKind, IntegrationError};
-use crate::linalg::stack_lu;
+use crate::linalg::{complement_lu, stack_lu};
 use crate::options::{Options, Stats};
-use crate::solver::{weighted_rms, Rosenbrock, MAX_REJECTIONS};
+use crate::solver::{step_factor, weighted_rms, Rosenbrock, MAX_REJECTIONS};
 use crate::tableau::{DenseOutput, MAX_STAGES};
 use nalgebra::{Const, DimMin, SMatrix, SVectorViewMut, LU};
 
@@ -691,35 +691,6 @@ where
             rhs[k] = z;
         }
     }
-}
-
-/// The partial-pivoting LU of a `Q × Q` complement, exactly as in
-/// `MechanicalBlocks::factor`; `None` when a pivot is zero or not finite.
-#[allow(clippy::type_complexity)]
-fn complement_lu<const Q: usize>(mut s: [[f64; Q]; Q]) -> Option<([[f64; Q]; Q], [usize; Q])> {
-    let mut perm = [0usize; Q];
-    for (i, p) in perm.iter_mut().enumerate() {
-        *p = i;
-    }
-    for col in 0..Q {
-        let piv = (col..Q)
-            .max_by(|&a, &b| s[a][col].abs().total_cmp(&s[b][col].abs()))
-            .unwrap_or(col);
-        s.swap(col, piv);
-        perm.swap(col, piv);
-        let p = s[col][col];
-        if !(p.is_finite() && p != 0.0) {
-            return None;
-        }
-        for r in col + 1..Q {
-            let f = s[r][col] / p;
-            s[r][col] = f;
-            for c in col + 1..Q {
-                s[r][c] -= f * s[col][c];
-            }
-        }
-    }
-    Some((s, perm))
 }
 
 /// Vectors of the lanes.
@@ -1340,7 +1311,6 @@ where
     /// The rest of the step loop after an attempt.
     fn on_attempt(&mut self, l: usize) -> Go {
         let o = &self.solver.options;
-        let (safety, fac_min, fac_max) = (o.safety, o.fac_min, o.fac_max);
         let fixed = o.fixed_step.is_some();
         let expo = self.solver.tableau.error_exponent();
         let t = self.w.t[l];
@@ -1384,13 +1354,9 @@ where
                 f64::INFINITY
             }
         };
-        let fac_of = |e: f64| (e.powf(expo) / safety).clamp(1.0 / fac_max, 1.0 / fac_min);
-        let mut fac = fac_of(err);
+        let previous = (lane.ctl_accepted > 0).then_some((lane.h_acc, lane.err_acc));
+        let fac = step_factor(o, expo, err, h, previous);
         if err <= 1.0 {
-            if lane.ctl_accepted > 0 {
-                let gus = (lane.h_acc / h) * (err * err / lane.err_acc).powf(expo) / safety;
-                fac = fac.max(gus.clamp(1.0 / fac_max, 1.0 / fac_min));
-            }
             lane.h_acc = h;
             lane.err_acc = err.max(1e-2);
             lane.ctl_accepted += 1;

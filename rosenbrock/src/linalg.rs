@@ -279,6 +279,38 @@ impl Backend for Faer {
     }
 }
 
+/// The partial-pivoting LU of a `Q × Q` Schur complement (unit lower triangle below the
+/// diagonal) and its row permutation; `None` when a pivot is zero or not finite. Shared
+/// by [`MechanicalBlocks`] and the lane driver, which must factor bit for bit alike.
+#[allow(clippy::type_complexity)]
+pub(crate) fn complement_lu<const Q: usize>(
+    mut s: [[f64; Q]; Q],
+) -> Option<([[f64; Q]; Q], [usize; Q])> {
+    let mut perm = [0usize; Q];
+    for (i, p) in perm.iter_mut().enumerate() {
+        *p = i;
+    }
+    for col in 0..Q {
+        let piv = (col..Q)
+            .max_by(|&a, &b| s[a][col].abs().total_cmp(&s[b][col].abs()))
+            .unwrap_or(col);
+        s.swap(col, piv);
+        perm.swap(col, piv);
+        let p = s[col][col];
+        if !(p.is_finite() && p != 0.0) {
+            return None;
+        }
+        for r in col + 1..Q {
+            let f = s[r][col] / p;
+            s[r][col] = f;
+            for c in col + 1..Q {
+                s[r][c] -= f * s[col][c];
+            }
+        }
+    }
+    Some((s, perm))
+}
+
 /// Storage and a structured solve for second-order systems with internal states:
 /// y = (q, v, z) with `Q` positions q, `Q` velocities v and `N − 2Q` internal states z,
 /// where q' = v exactly and each z_k' depends on z only through z_k (∂z'/∂z diagonal).
@@ -416,30 +448,8 @@ where
                 s[r][c] = x;
             }
         }
-        // Partial-pivoting LU of the Q × Q complement.
-        let mut perm = [0usize; Q];
-        for (i, p) in perm.iter_mut().enumerate() {
-            *p = i;
-        }
-        for col in 0..Q {
-            let piv = (col..Q)
-                .max_by(|&a, &b| s[a][col].abs().total_cmp(&s[b][col].abs()))
-                .unwrap_or(col);
-            s.swap(col, piv);
-            perm.swap(col, piv);
-            let p = s[col][col];
-            if !(p.is_finite() && p != 0.0) {
-                return Err(Singular);
-            }
-            for r in col + 1..Q {
-                let f = s[r][col] / p;
-                s[r][col] = f;
-                for c in col + 1..Q {
-                    s[r][c] -= f * s[col][c];
-                }
-            }
-        }
-        self.s_lu = s;
+        let (s_lu, perm) = complement_lu(s).ok_or(Singular)?;
+        self.s_lu = s_lu;
         self.perm = perm;
         Ok(())
     }

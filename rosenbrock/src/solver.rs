@@ -320,6 +320,30 @@ impl Rosenbrock {
     }
 }
 
+/// fac = h / h_new after an attempt of size `h` with error norm `err`: from the error
+/// alone, bounded so that h_new ∈ [fac_min h, fac_max h]; for an accepted step with a
+/// `previous` accepted one (its h and error), Gustafsson's predictive controller (HW II,
+/// IV.8, eq. (8.21)), as in rodas.f: also the error trend of the last two accepted
+/// steps, taking the more cautious proposal. `expo` = the tableau's error exponent.
+/// Shared by the scalar and the lane drivers, which must agree bit for bit.
+pub(crate) fn step_factor(
+    o: &Options,
+    expo: f64,
+    err: f64,
+    h: f64,
+    previous: Option<(f64, f64)>,
+) -> f64 {
+    let bound = |f: f64| f.clamp(1.0 / o.fac_max, 1.0 / o.fac_min);
+    let mut fac = bound(err.powf(expo) / o.safety);
+    if err <= 1.0 {
+        if let Some((h_acc, err_acc)) = previous {
+            let gus = (h_acc / h) * (err * err / err_acc).powf(expo) / o.safety;
+            fac = fac.max(bound(gus));
+        }
+    }
+    fac
+}
+
 /// `sum_k (x_k / (atol_k + rtol_k max(|a_k|, |b_k|)))²`, averaged, square-rooted.
 pub(crate) fn weighted_rms(o: &Options, x: &[f64], a: &[f64], b: &[f64]) -> f64 {
     let n = x.len();
@@ -687,14 +711,7 @@ where
         end: f64,
     ) -> Result<(), IntegrationError> {
         let o = &self.solver.options;
-        let (safety, fac_min, fac_max, h_max, h_min, max_steps) = (
-            o.safety,
-            o.fac_min,
-            o.fac_max,
-            o.h_max,
-            o.h_min,
-            o.max_steps,
-        );
+        let (h_max, h_min, max_steps) = (o.h_max, o.h_min, o.max_steps);
         let expo = self.solver.tableau.error_exponent();
         let stages = self.solver.tableau.stages;
         self.prepare(w, *t, y)?;
@@ -754,17 +771,9 @@ where
                     f64::INFINITY
                 }
             };
-            // fac = h / h_new from the error alone; bounded so h_new ∈ [fac_min h, fac_max h].
-            let fac_of = |e: f64| (e.powf(expo) / safety).clamp(1.0 / fac_max, 1.0 / fac_min);
-            let mut fac = fac_of(err);
+            let previous = (ctl.accepted > 0).then_some((ctl.h_acc, ctl.err_acc));
+            let fac = step_factor(o, expo, err, h, previous);
             if err <= 1.0 {
-                // Gustafsson's predictive controller (HW II, IV.8, eq. (8.21)), as in
-                // rodas.f: also use the error trend of the last two accepted steps, and
-                // take the more cautious of the two proposals.
-                if ctl.accepted > 0 {
-                    let gus = (ctl.h_acc / h) * (err * err / ctl.err_acc).powf(expo) / safety;
-                    fac = fac.max(gus.clamp(1.0 / fac_max, 1.0 / fac_min));
-                }
                 ctl.h_acc = h;
                 ctl.err_acc = err.max(1e-2);
                 ctl.accepted += 1;

@@ -21,7 +21,7 @@ use rosenbrock::{IntegrationError, Rosenbrock, Stats};
 use crate::arm::{initial_state, piece_at};
 use crate::generated::arm::{Arm, Params, DIM, N_JOINTS, N_MUSCLES};
 use crate::schedule::{model_pieces, MusclePhaseLanes, Piece};
-use crate::throw::{evaluate_with, sample_times, Throw, ThrowError, Trajectory};
+use crate::throw::{judge, sample_times, Throw, ThrowError, Trajectory};
 
 /// Lanes per run: measured fastest on the development machine (docs/performance.md).
 pub const LANES: usize = 8;
@@ -135,41 +135,17 @@ impl<const L: usize> LaneSystem<DIM, L> for ArmLanes<'_, L> {
         let Some(th) = self.lanes[lane].take() else {
             return;
         };
-        let outcome = result
-            .map_err(ThrowError::from)
-            .and_then(|stats| judge(self.arm, th.model, th.pieces, th.times, th.states, stats));
+        let outcome = result.map_err(ThrowError::from).and_then(|stats| {
+            let traj = Trajectory {
+                dim: DIM,
+                times_s: th.times,
+                states: th.states,
+                pieces: Vec::new(),
+            };
+            judge(th.model, self.arm, &th.pieces, traj, 1, stats, false)
+        });
         self.results[th.index] = Some(outcome);
     }
-}
-
-/// Release, range and limits of a finished lane, as [`crate::throw::simulate`] ends.
-fn judge(
-    arm: &Arm,
-    model: &Model,
-    pieces: Vec<Piece>,
-    times: Vec<f64>,
-    states: Vec<f64>,
-    stats: Stats,
-) -> Result<Throw, ThrowError> {
-    if states.len() != times.len() * DIM {
-        return Err(ThrowError {
-            time_s: model.end_time_s,
-            reason: format!(
-                "the integrator returned {} samples, {} were asked for",
-                states.len() / DIM,
-                times.len()
-            ),
-        });
-    }
-    let traj = Trajectory {
-        dim: DIM,
-        times_s: times,
-        states,
-        pieces: Vec::new(),
-    };
-    let mut throw = evaluate_with(model, arm, &pieces, &traj, 1);
-    throw.work = stats.into();
-    Ok(throw)
 }
 
 /// The throws of `models`, which must all have the parameters of `arm` (the compiled

@@ -211,29 +211,54 @@ pub fn simulate<D: ArmDynamics>(
         &times,
         observe,
     )?;
-    if states.len() != times.len() * dim {
-        return Err(ThrowError {
-            time_s: model.end_time_s,
-            reason: format!(
-                "the integrator returned {} samples, {} were asked for",
-                states.len() / dim,
-                times.len()
-            ),
-        });
-    }
+    let keep = matches!(detail, Detail::Trajectory { .. });
     let traj = Trajectory {
         dim,
         times_s: times,
         states,
         // Only a kept trajectory needs them; a batch's summaries skip the copy.
-        pieces: match detail {
-            Detail::Summary => Vec::new(),
-            Detail::Trajectory { .. } => system.pieces().to_vec(),
+        pieces: if keep {
+            system.pieces().to_vec()
+        } else {
+            Vec::new()
         },
     };
-    let mut throw = evaluate(model, &system, &traj, per);
+    judge(
+        model,
+        &system.dynamics,
+        system.pieces(),
+        traj,
+        per,
+        stats,
+        keep,
+    )
+}
+
+/// The throw of a sampled motion that the integrator finished with `stats`: checks that
+/// every sample arrived, then [`evaluate_with`]; keeps the trajectory if `keep`. The end of
+/// [`simulate`] and of the lane integrator's throws (`crate::lane_throws`).
+pub(crate) fn judge<D: ArmDynamics>(
+    model: &Model,
+    dynamics: &D,
+    pieces: &[Piece],
+    traj: Trajectory,
+    per: usize,
+    stats: rosenbrock::Stats,
+    keep: bool,
+) -> Result<Throw, ThrowError> {
+    if traj.states.len() != traj.times_s.len() * traj.dim {
+        return Err(ThrowError {
+            time_s: model.end_time_s,
+            reason: format!(
+                "the integrator returned {} samples, {} were asked for",
+                traj.states.len() / traj.dim,
+                traj.times_s.len()
+            ),
+        });
+    }
+    let mut throw = evaluate_with(model, dynamics, pieces, &traj, per);
     throw.work = stats.into();
-    if let Detail::Trajectory { .. } = detail {
+    if keep {
         throw.trajectory = Some(traj);
     }
     Ok(throw)
