@@ -51,14 +51,14 @@ pub trait ArmDynamics {
         phases: &[&[MusclePhase]],
         torque_nm: &mut [f64],
     ) {
+        // One buffer for all instants (the default `muscle_torques` allocates per call).
         let (dim, nm) = (self.dim(), self.n_muscles());
+        let mut out = vec![MuscleOutput::default(); nm];
         for (k, &t) in times.iter().enumerate() {
-            self.muscle_torques(
-                t,
-                &states[k * dim..(k + 1) * dim],
-                phases[k],
-                &mut torque_nm[k * nm..(k + 1) * nm],
-            );
+            self.muscle_outputs(t, &states[k * dim..(k + 1) * dim], phases[k], &mut out);
+            for (m, o) in out.iter().enumerate() {
+                torque_nm[k * nm + m] = o.torque_nm;
+            }
         }
     }
 }
@@ -91,7 +91,7 @@ pub struct ArmSystem<D> {
 impl<D: ArmDynamics> ArmSystem<D> {
     pub fn new(dynamics: D, pieces: Vec<Piece>) -> Self {
         assert!(!pieces.is_empty(), "a schedule has at least one piece");
-        let breakpoints = pieces.iter().skip(1).map(|p| p.start_s).collect();
+        let breakpoints = breakpoints(&pieces);
         ArmSystem {
             dynamics,
             pieces,
@@ -158,12 +158,22 @@ impl<D: ArmDynamics> rosenbrock::System for ArmSystem<D> {
 
     fn enter_piece(&mut self, t: f64, y: &mut [f64]) {
         self.current = self.piece_at(t);
-        let n = self.dynamics.n_joints();
-        for (m, phase) in self.pieces[self.current].muscles.iter().enumerate() {
-            if phase.reset_cc {
-                let j = self.dynamics.muscle_joint(m);
-                y[2 * n + m] = self.dynamics.muscle_sign(m) * y[j];
-            }
+        reset_cc(&self.dynamics, &self.pieces[self.current], y);
+    }
+}
+
+/// On entering `piece`: the CC angle of every muscle the piece resets goes back to its
+/// joint (zero SEC stretch). What [`ArmSystem`] and the lane integrator do at a breakpoint.
+pub fn reset_cc<D: ArmDynamics + ?Sized>(dynamics: &D, piece: &Piece, y: &mut [f64]) {
+    let n = dynamics.n_joints();
+    for (m, phase) in piece.muscles.iter().enumerate() {
+        if phase.reset_cc {
+            y[2 * n + m] = dynamics.muscle_sign(m) * y[dynamics.muscle_joint(m)];
         }
     }
+}
+
+/// The times (s) where a schedule's pieces meet: the system's breakpoints.
+pub fn breakpoints(pieces: &[Piece]) -> Vec<f64> {
+    pieces.iter().skip(1).map(|p| p.start_s).collect()
 }

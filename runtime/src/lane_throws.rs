@@ -18,7 +18,7 @@ use model_spec::Model;
 use rosenbrock::lanes::{LaneSystem, LaneTask};
 use rosenbrock::{IntegrationError, Rosenbrock, Stats};
 
-use crate::arm::{initial_state, piece_at};
+use crate::arm::{breakpoints, initial_state, piece_at, reset_cc};
 use crate::generated::arm::{Arm, Params, DIM, N_JOINTS, N_MUSCLES};
 use crate::schedule::{model_pieces, MusclePhaseLanes, Piece};
 use crate::throw::{judge, sample_times, Throw, ThrowError, Trajectory};
@@ -81,12 +81,7 @@ impl<const L: usize> LaneSystem<DIM, L> for ArmLanes<'_, L> {
             return;
         };
         let k = piece_at(&throw.pieces, t);
-        for (m, phase) in throw.pieces[k].muscles.iter().enumerate() {
-            if phase.reset_cc {
-                let j = crate::generated::arm::MUSCLE_JOINT[m];
-                y[2 * N_JOINTS + m] = crate::generated::arm::MUSCLE_SIGN[m] * y[j];
-            }
-        }
+        reset_cc(self.arm, &throw.pieces[k], y);
         self.set_phases(lane, k);
     }
 
@@ -106,7 +101,7 @@ impl<const L: usize> LaneSystem<DIM, L> for ArmLanes<'_, L> {
         self.lanes[lane] = Some(InLane {
             index,
             model,
-            breakpoints: pieces.iter().skip(1).map(|p| p.start_s).collect(),
+            breakpoints: breakpoints(&pieces),
             states: Vec::with_capacity(times.len() * DIM),
             times,
             pieces,
