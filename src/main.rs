@@ -83,7 +83,22 @@ fn main() -> ExitCode {
     #[cfg(unix)]
     restore_default_sigpipe();
     let args = Cli::parse();
-    let result = match args.command {
+    // A forced instruction-set level the CPU lacks is refused here, by name, rather
+    // than silently replaced by the detected one (`lanes::Isa::current`).
+    let result = lanes::Isa::from_env()
+        .map_err(|e| failure::Failure::Input(e.to_string()))
+        .and_then(|_| run(args.command));
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(failure::exit_code(&e))
+        }
+    }
+}
+
+fn run(command: Command) -> Result<(), failure::Failure> {
+    match command {
         Command::Check { spec } => check::check(spec.as_deref()),
         Command::Codegen { spec } => codegen::codegen(spec.as_deref()),
         Command::Throw(a) => throw::throw(&a),
@@ -93,12 +108,5 @@ fn main() -> ExitCode {
         Command::Optimize(a) => optimize::optimize(&a),
         Command::Bench(a) => bench::bench(&a),
         Command::Report(a) => report::report(&a),
-    };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(failure::exit_code(&e))
-        }
     }
 }

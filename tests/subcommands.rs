@@ -859,6 +859,45 @@ fn bench_reports_its_throws_with_their_error() {
     );
 }
 
+#[test]
+fn the_instruction_set_level_can_be_forced_and_a_wrong_one_is_refused() {
+    let run_with = |isa: &str, args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_throwsim"))
+            .args(args)
+            .current_dir(root())
+            .env("THROWSIM_ISA", isa)
+            .output()
+            .expect("the throwsim binary runs")
+    };
+    // The baseline exists on every CPU, and a forced level is the one reported.
+    let o = run_with("baseline", &["bench", "-n", "8", "--check", "0", "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["isa"], "baseline", "{v}");
+    let o = run_with("baseline", &["check"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("  lane kernels: compiled for baseline on this CPU (it has: baseline"),
+        "{text}"
+    );
+    // Unset, the widest level the CPU has.
+    let v = json(&["bench", "-n", "8", "--check", "0", "--json"]);
+    assert_eq!(v["isa"], lanes::Isa::detected().name(), "{v}");
+    // A name that is not a level: an input error (exit 2) that lists the levels.
+    let o = run_with("avx1024", &["check"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(
+        String::from_utf8_lossy(&o.stderr),
+        "error: THROWSIM_ISA=\"avx1024\" is not an instruction-set level: expected one of baseline, avx2, avx512\n"
+    );
+    // A level this CPU lacks, where there is one.
+    if let Some(missing) = lanes::Isa::ALL.into_iter().find(|i| !i.is_supported()) {
+        let o = run_with(missing.name(), &["check"]);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&o.stderr).contains("a level this CPU does not have"));
+    }
+}
+
 // --- optimize -------------------------------------------------------------------------
 
 #[test]

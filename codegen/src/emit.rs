@@ -6,9 +6,12 @@
 //! in SIMD lanes, and lane by lane both compute the same bits. A node that depends on
 //! the state, the time or the muscle phases has type `R`; a node of parameters alone is
 //! an `f64` shared by all lanes (hoisted into `Derived`, computed once per parameter set,
-//! when runtime code reads it). A branch on a per-lane condition is `R::if_else(c, || a,
-//! || b)`: a plain `if` for `f64` (only the branch taken is evaluated), a blend of both
-//! branches for lanes; between two values already at hand it is `R::select(c, a, b)`.
+//! when runtime code reads it). A branch on a per-lane condition is `lanes::branch!(c, a,
+//! b)`: a plain `if` for `f64` (only the branch taken is evaluated); for lanes only the
+//! branch every lane takes, or both blended where lanes differ. It takes no closures,
+//! so that the hot functions (`#[inline(always)]`) compile as one body at whatever
+//! instruction set their caller has (`lanes::Isa::run`). Between two values already at
+//! hand it is `R::select(c, a, b)`.
 //!
 //! Each function is straight-line code over its expression DAG: a node used more than
 //! once (or given a domain name) is bound with `let` in topological order; a node used
@@ -191,6 +194,10 @@ struct Function {
     doc: String,
     /// Takes `t` and the muscle phases (everything but the energy does).
     timed: bool,
+    /// On the integrator's hot path (f, ∂f/∂y, ∂f/∂t): also emitted as
+    /// `NAME_inline`, `#[inline(always)]`, so that a kernel compiled for a wider
+    /// instruction set (`lanes::Isa::run`) compiles the whole body for it.
+    hot: bool,
     sink: Sink,
 }
 
@@ -241,6 +248,7 @@ fn functions(sys: &SystemModel, names: &Names) -> Vec<Function> {
             name: "rhs",
             doc: "dy = f(t, y): t in s, y = (θ rad, θ̇ rad/s, c rad), every entry written.".into(),
             timed: true,
+            hot: true,
             sink: Sink::Entries {
                 out: "dy",
                 ty: quote!([R; DIM]),
@@ -253,6 +261,7 @@ fn functions(sys: &SystemModel, names: &Names) -> Vec<Function> {
                   Only the structural non-zeros are written: `jac` must arrive zeroed."
                 .into(),
             timed: true,
+            hot: true,
             sink: Sink::Entries {
                 out: "jac",
                 ty: quote!([R; DIM * DIM]),
@@ -266,6 +275,7 @@ fn functions(sys: &SystemModel, names: &Names) -> Vec<Function> {
             name: "time_derivative",
             doc: "∂f/∂t. Only the non-zeros are written: `dfdt` must arrive zeroed.".into(),
             timed: true,
+            hot: true,
             sink: Sink::Entries {
                 out: "dfdt",
                 ty: quote!([R; DIM]),
@@ -281,6 +291,7 @@ fn functions(sys: &SystemModel, names: &Names) -> Vec<Function> {
                   [`Arm::outputs`], for less work (the limit checks read it at every sample)."
                 .into(),
             timed: true,
+            hot: false,
             sink: Sink::Entries {
                 out: "torque_nm",
                 ty: quote!([R; N_MUSCLES]),
@@ -296,6 +307,7 @@ fn functions(sys: &SystemModel, names: &Names) -> Vec<Function> {
             name: "outputs",
             doc: "Muscle quantities at (t, y), for the analyses (θ̈ is in `rhs`).".into(),
             timed: true,
+            hot: false,
             sink: Sink::Outputs(vec![
                 (OUTPUT_FIELDS[0].0, sys.joint_torque.clone()),
                 (OUTPUT_FIELDS[1].0, muscle_field(|m| m.activation)),
@@ -311,6 +323,7 @@ fn functions(sys: &SystemModel, names: &Names) -> Vec<Function> {
             doc: "(kinetic, potential) energy of the chain (J); potential is zero at shoulder\nheight."
                 .into(),
             timed: false,
+            hot: false,
             sink: Sink::Tuple {
                 ty: quote!((R, R)),
                 values: vec![sys.kinetic, sys.potential],
@@ -535,7 +548,7 @@ impl Body<'_> {
                 if eager {
                     (quote!(R::select(#c, #x, #y)), Prec::Atom)
                 } else {
-                    (quote!(R::if_else(#c, || #x, || #y)), Prec::Atom)
+                    (quote!(::lanes::branch!(#c, #x, #y)), Prec::Atom)
                 }
             }
             Node::Select(c, x, y) => {
@@ -800,15 +813,60 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
                 Sink::Outputs(_) => (quote!(), quote!(-> Outputs<R>)),
                 Sink::Tuple { ty, .. } => (quote!(), quote!(-> #ty)),
             };
-            quote! {
-                #docs
-                #[inline]
-                pub fn #name<R: Real>(&self, #timed #out_arg) #ret
-                where
-                    f64: Scalar<R>,
-                {
-                    let (p, d) = (&self.p, &self.d);
-                    #stmts
+            if f.hot {
+                // Two functions: `NAME`, an ordinary function for every caller, and
+                // `NAME_inline`, its body always inlined, for the kernels that compile it
+                // at their own instruction set (`lanes::Isa::run`). Always inlining
+                // `NAME` itself would paste the whole body into every caller.
+                let inline_name = id_tok(&format!("{}_inline", f.name));
+                let args = if f.timed {
+                    quote!(t, y, ph,)
+                } else {
+                    quote!(y,)
+                };
+                let out_name = match &f.sink {
+                    Sink::Entries { out, .. } => {
+                        let out = id_tok(out);
+                        quote!(#out)
+                    }
+                    _ => quote!(),
+                };
+                let inline_doc = doc(&format!(
+                    "[`Arm::{}`], always inlined: for a kernel that compiles it at its own\n\
+                     instruction set (`lanes::Isa::run`).",
+                    f.name
+                ));
+                quote! {
+                    #docs
+                    #[inline]
+                    pub fn #name<R: Real>(&self, #timed #out_arg) #ret
+                    where
+                        f64: Scalar<R>,
+                    {
+                        self.#inline_name(#args #out_name)
+                    }
+
+                    #inline_doc
+                    #[inline(always)]
+                    pub fn #inline_name<R: Real>(&self, #timed #out_arg) #ret
+                    where
+                        f64: Scalar<R>,
+                    {
+                        let (p, d) = (&self.p, &self.d);
+                        #stmts
+                    }
+                }
+            } else {
+                quote! {
+                    #docs
+                    #[inline]
+                    pub fn #name<R: Real>(&self, #timed #out_arg) #ret
+                    where
+                        f64: Scalar<R>,
+                    {
+                        let (p, d) = (&self.p, &self.d);
+                        #stmts
+                    }
                 }
             }
         })

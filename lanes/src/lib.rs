@@ -10,7 +10,8 @@
 //! # Vectorisation
 //! Every operation is an `#[inline(always)]` loop over `0..L` on plain arrays; after
 //! inlining LLVM unrolls and vectorises these loops (packed `pd` instructions: `xmm` on
-//! the SSE2 baseline, `ymm`/`zmm` with `-C target-cpu=native`). The transcendental
+//! the SSE2 baseline, `ymm`/`zmm` inside a [`Kernel`] run by [`Isa::run`] at the AVX2 or
+//! AVX-512 level, or everywhere with `-C target-cpu=native`). The transcendental
 //! functions are branch-free kernels of this crate (libm calls do not vectorise).
 //!
 //! # Determinism
@@ -42,12 +43,14 @@
 //! size is rounded up to a multiple of 64 bytes (`F64s<1>`, `F64s<2>`, `F64s<4>` all take
 //! 64 bytes). For scalar code use the `f64` functions, not `F64s<1>`.
 
+mod isa;
 mod kernels;
 mod ops;
 mod real;
 mod scalar;
 mod vector;
 
+pub use isa::{Isa, IsaError, Kernel, ISA_ENV};
 pub use real::{Bool, Real, Scalar};
 pub use scalar::{cos, exp, ln, powi, sin, sin_cos};
 pub use vector::{F64s, Mask};

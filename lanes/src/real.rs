@@ -1,13 +1,15 @@
 //! One number type for one simulation and for `L` simulations in SIMD lanes.
 //!
 //! Code written once over [`Real`] serves both: instantiated with `f64` it is ordinary
-//! scalar code (a [`Real::if_else`] is a plain `if`, so an unselected branch is never
-//! evaluated), instantiated with [`F64s<L>`] it evaluates `L` independent values per
-//! operation (a select computes both sides and blends them lane by lane). Every lane of
+//! scalar code (a [`branch!`](crate::branch) is a plain `if`, so an unselected branch is
+//! never evaluated), instantiated with [`F64s<L>`] it evaluates `L` independent values
+//! per operation (a branch some lanes take and others not computes both sides and
+//! blends them lane by lane). Every lane of
 //! an `F64s<L>` result is bitwise what the `f64` instantiation computes from that lane's
 //! inputs, because both run the same IEEE operations in the same order and the
 //! transcendental functions are this crate's kernels in both. This is simba's
-//! `SimdRealField`/`SimdBool::if_else` pattern, cut down to what the project needs.
+//! `SimdRealField`/`SimdBool::if_else` pattern, cut down to what the project needs
+//! (and written as a macro, for the reason [`branch!`](crate::branch) gives).
 //!
 //! Operators with an `f64` on the left (`2.0 * x`) cannot be promised by a trait on
 //! `Self`; generic code that wants them states `where f64: Scalar<R>` (one bound that
@@ -130,13 +132,6 @@ pub trait Real:
 
     /// `if m { if_true } else { if_false }` per lane, of two values already computed.
     fn select(m: Self::Bool, if_true: Self, if_false: Self) -> Self;
-    /// `if m { if_true() } else { if_false() }` per lane. For `f64` only the chosen side
-    /// is evaluated; for lanes both are, and blended (simba's `SimdBool::if_else`).
-    fn if_else(
-        m: Self::Bool,
-        if_true: impl FnOnce() -> Self,
-        if_false: impl FnOnce() -> Self,
-    ) -> Self;
 }
 
 /// `f64 op R` for the four operators: stated as `where f64: Scalar<R>` by generic code
@@ -298,14 +293,6 @@ impl Real for f64 {
             if_false
         }
     }
-    #[inline(always)]
-    fn if_else(m: bool, if_true: impl FnOnce() -> Self, if_false: impl FnOnce() -> Self) -> Self {
-        if m {
-            if_true()
-        } else {
-            if_false()
-        }
-    }
 }
 
 impl<const L: usize> Real for F64s<L> {
@@ -399,12 +386,26 @@ impl<const L: usize> Real for F64s<L> {
     fn select(m: Mask<L>, if_true: Self, if_false: Self) -> Self {
         m.select(if_true, if_false)
     }
-    #[inline(always)]
-    fn if_else(
-        m: Mask<L>,
-        if_true: impl FnOnce() -> Self,
-        if_false: impl FnOnce() -> Self,
-    ) -> Self {
-        m.select(if_true(), if_false())
-    }
+}
+
+/// `if m { a } else { b }` per lane, evaluating only what is needed, without closures:
+/// for `f64` a plain `if`; for lanes `a` alone when every lane takes it, `b` alone when
+/// none does, else both blended with [`Real::select`]. Each lane gets the bits it would
+/// get alone, whichever way is taken. It passes no closure, so
+/// that, expanded inside an `#[inline(always)]` function, the branches are compiled as
+/// part of its caller (at the instruction set of [`crate::Isa::run`]).
+///
+/// `m` is a [`Bool`] (`bool` or [`Mask`]); `a` and `b` are [`Real`] expressions of one type.
+#[macro_export]
+macro_rules! branch {
+    ($m:expr, $a:expr, $b:expr $(,)?) => {{
+        let m = $m;
+        if $crate::Bool::all(m) {
+            $a
+        } else if !$crate::Bool::any(m) {
+            $b
+        } else {
+            $crate::Real::select(m, $a, $b)
+        }
+    }};
 }

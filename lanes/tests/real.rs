@@ -1,5 +1,5 @@
 //! The number trait: code written once over `Real` gives, in every lane of `F64s<L>`, the
-//! bits it gives over `f64`; `if_else` over `f64` evaluates only the branch taken; `max`
+//! bits it gives over `f64`; `branch!` evaluates only the branches some lane takes; `max`
 //! and `min` are exactly the selects the code generator writes them for.
 
 use lanes::{Bool, F64s, Mask, Real, Scalar};
@@ -12,7 +12,7 @@ where
     let a = 2.0 * x - y / 3.0 + 1.5;
     let b = (x * y).abs().sqrt() + (0.5 - x).exp() - (y.abs() + 1.0).ln();
     let (s, c) = (x * 0.7).sin_cos();
-    let m = R::if_else(x.lt(y), || a * s, || b * c);
+    let m = lanes::branch!(x.lt(y), a * s, b * c);
     let n = R::select(y.ge(R::ZERO), m.max(a), m.min(b));
     n.powi(2) + R::splat(0.25) * R::ONE - x.cos() * y.sin()
 }
@@ -55,30 +55,33 @@ fn every_lane_computes_the_scalar_bits() {
     }
 }
 
-#[test]
-fn if_else_over_f64_evaluates_only_the_branch_taken() {
-    let mut calls = (0, 0);
-    let v = f64::if_else(
-        true,
-        || {
-            calls.0 += 1;
-            1.0
-        },
-        || {
-            calls.1 += 1;
-            2.0
-        },
-    );
-    assert_eq!((v, calls), (1.0, (1, 0)));
-    let v = f64::if_else(false, || 1.0, || 2.0);
-    assert_eq!(v, 2.0);
+/// A value that counts how often it is evaluated.
+fn counted<R: Real>(calls: &mut usize, x: f64) -> R {
+    *calls += 1;
+    R::splat(x)
 }
 
 #[test]
-fn if_else_over_lanes_blends_lane_by_lane() {
+fn branch_over_f64_evaluates_only_the_branch_taken() {
+    let (mut a, mut b) = (0, 0);
+    let v: f64 = lanes::branch!(true, counted(&mut a, 1.0), counted(&mut b, 2.0));
+    assert_eq!((v, a, b), (1.0, 1, 0));
+    let v: f64 = lanes::branch!(false, counted(&mut a, 1.0), counted(&mut b, 2.0));
+    assert_eq!((v, a, b), (2.0, 1, 1));
+}
+
+#[test]
+fn branch_over_lanes_skips_a_branch_no_lane_takes_and_blends_otherwise() {
+    let (mut a, mut b) = (0, 0);
+    let all = Mask::<4>::splat(true);
+    let v: F64s<4> = lanes::branch!(all, counted(&mut a, 1.0), counted(&mut b, 2.0));
+    assert_eq!((v.to_array(), a, b), ([1.0; 4], 1, 0));
+    let none = Mask::<4>::splat(false);
+    let v: F64s<4> = lanes::branch!(none, counted(&mut a, 1.0), counted(&mut b, 2.0));
+    assert_eq!((v.to_array(), a, b), ([2.0; 4], 1, 1));
     let m = Mask::<4>::from_array([true, false, false, true]);
-    let v = F64s::<4>::if_else(m, || F64s::splat(1.0), || F64s::splat(2.0));
-    assert_eq!(v.to_array(), [1.0, 2.0, 2.0, 1.0]);
+    let v: F64s<4> = lanes::branch!(m, counted(&mut a, 1.0), counted(&mut b, 2.0));
+    assert_eq!((v.to_array(), a, b), ([1.0, 2.0, 2.0, 1.0], 2, 2));
     assert!(Bool::any(m) && !Bool::all(m));
 }
 

@@ -413,6 +413,10 @@ fn merge(py: Python<'_>, path: PathBuf, shards: Vec<PathBuf>, out: PathBuf) -> P
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // A forced instruction-set level (THROWSIM_ISA) that is not one, or that this CPU
+    // lacks, fails the import, as it fails the CLI, rather than being ignored.
+    lanes::Isa::from_env().map_err(|e| PyValueError::new_err(e.to_string()))?;
+    m.add("ISA", lanes::Isa::current().name())?;
     m.add_class::<Arm>()?;
     m.add_function(wrap_pyfunction!(run_experiment, m)?)?;
     m.add_function(wrap_pyfunction!(merge, m)?)?;

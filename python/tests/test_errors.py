@@ -131,3 +131,26 @@ def test_a_write_failing_mid_run_is_a_runtime_error(cli, tmp_path):
     command = cli_error(cli, "batch", four, "--quiet", "--out", tmp_path / "cmd.csv", code=1)
     assert message == command.replace("cmd.csv", "py.csv")
     assert message.endswith("No space left on device (os error 28)")
+
+
+def test_a_forced_instruction_set_level_that_is_not_one_fails_the_import():
+    import subprocess
+    import sys
+
+    env = dict(os.environ, THROWSIM_ISA="avx1024")
+    p = subprocess.run(
+        [sys.executable, "-c", "import throwsim"], env=env, capture_output=True, text=True
+    )
+    assert p.returncode != 0
+    assert (
+        'ValueError: THROWSIM_ISA="avx1024" is not an instruction-set level: '
+        "expected one of baseline, avx2, avx512" in p.stderr
+    )
+    env["THROWSIM_ISA"] = "baseline"
+    p = subprocess.run(
+        [sys.executable, "-c", "import throwsim; print(throwsim.ISA)"],
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    assert p.stdout.strip() == "baseline", p.stderr

@@ -51,6 +51,10 @@ MAX_THREADS: int = _core.MAX_THREADS
 RESULT_COLUMNS: tuple = tuple(_core.RESULT_COLUMNS)
 #: The structure of the arm whose equations this package was built with.
 COMPILED_STRUCTURE: str = _core.COMPILED_STRUCTURE
+#: The instruction-set level the lane kernels run at here (``baseline``, ``avx2``,
+#: ``avx512``): the widest this CPU has, or the one THROWSIM_ISA forces. The numbers do
+#: not depend on it.
+ISA: str = _core.ISA
 
 __all__ = [
     "Arm",
@@ -67,6 +71,7 @@ __all__ = [
     "MAX_THREADS",
     "RESULT_COLUMNS",
     "COMPILED_STRUCTURE",
+    "ISA",
 ]
 
 Muscles = Union[Mapping, Sequence[str], str, None]

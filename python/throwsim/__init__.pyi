@@ -18,6 +18,7 @@ PER_INTERVAL: int
 MAX_THREADS: int
 RESULT_COLUMNS: tuple[str, ...]
 COMPILED_STRUCTURE: str
+ISA: str
 
 _Path = Union[str, os.PathLike]
 _Time = float

@@ -22,6 +22,7 @@ MAX_PER_INTERVAL: int
 MAX_THREADS: int
 RESULT_COLUMNS: list[str]
 COMPILED_STRUCTURE: str
+ISA: str
 VERSION: str
 
 class Arm:

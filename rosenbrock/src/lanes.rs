@@ -46,7 +46,7 @@
 //! `cargo bench -p rosenbrock --bench lanes` measures the driver's own time per
 //! task-step on a 12-state test problem (see PERFORMANCE.md).
 
-use ::lanes::{F64s, Mask, Real};
+use ::lanes::{F64s, Isa, Kernel, Mask, Real};
 use nalgebra::{Const, DimMin};
 
 use crate::control::{Control, NewF, Outcome, Vectors, Wait};
@@ -207,6 +207,7 @@ fn set_lane<const N: usize, const L: usize>(v: &mut V<N, L>, l: usize, x: &[f64;
 }
 
 /// `dst[k] = src[k]` in the lanes of `take`.
+#[inline(always)]
 fn select_lanes<const N: usize, const L: usize>(dst: &mut V<N, L>, src: &V<N, L>, take: Mask<L>) {
     for (d, &s) in dst.iter_mut().zip(src) {
         *d = F64s::select(take, s, *d);
@@ -215,6 +216,7 @@ fn select_lanes<const N: usize, const L: usize>(dst: &mut V<N, L>, src: &V<N, L>
 
 /// Per lane: every component finite. Sums `x − x` (exactly +0 for a finite x, NaN for
 /// ±∞ and NaN, and NaN stays NaN), so the scan is one add per component.
+#[inline(always)]
 fn finite_lanes<const L: usize>(v: &[F64s<L>]) -> [bool; L] {
     let mut acc = F64s::splat(0.0);
     for &x in v {
@@ -226,6 +228,7 @@ fn finite_lanes<const L: usize>(v: &[F64s<L>]) -> [bool; L] {
 }
 
 /// Copies lane `from` of `t` and `v` into every lane not in `part`.
+#[inline(always)]
 fn mirror<const L: usize>(t: &mut F64s<L>, v: &mut [F64s<L>], part: Mask<L>, from: usize) {
     let t0 = F64s::splat(t.lane(from));
     *t = F64s::select(part, *t, t0);
@@ -241,6 +244,7 @@ where
     Const<N>: DimMin<Const<N>, Output = Const<N>>,
 {
     /// f at each waiting lane's probe or Hermite point, in one lane-wide call.
+    #[inline(always)]
     fn eval_phase(&mut self, controls: &[Control; L]) {
         let w = &mut *self.w;
         let mut part = [false; L];
@@ -272,6 +276,7 @@ where
     }
 
     /// J and ∂f/∂t at (t, y) for every waiting lane, and f for those that need it.
+    #[inline(always)]
     fn derivatives_phase(&mut self, controls: &[Control; L]) {
         let w = &mut *self.w;
         let part = Mask::from_array(std::array::from_fn(|l| {
@@ -342,6 +347,7 @@ where
     }
 
     /// A step attempt in every waiting lane, each with its own h.
+    #[inline(always)]
     fn attempt_phase(&mut self, controls: &mut [Control; L]) {
         let solver = self.solver;
         let tab = &solver.tableau;
@@ -385,13 +391,12 @@ where
             &mut w.y_stage,
             &mut w.f_stage,
             &mut w.y_new,
-            |mut t, y, f| {
-                mirror(&mut t, y, ok, first);
-                let y: &[F64s<L>; N] = (&*y).try_into().expect("N states");
-                let f: &mut [F64s<L>; N] = f.try_into().expect("N states");
-                system.rhs(t, y, f)
+            &mut LaneStages {
+                system,
+                lin,
+                ok,
+                first,
             },
-            |v| lin.solve_lanes(v.try_into().expect("N states"), ok),
         );
         let served = ok.to_array().iter().filter(|&&o| o).count();
         self.report.rhs_calls += evals;
@@ -413,6 +418,74 @@ where
                     Outcome::NonFinite
                 };
             }
+        }
+    }
+}
+
+/// f and the W solves of an attempt phase's stages: lanes outside `ok` are given lane
+/// `first`'s stage point.
+struct LaneStages<'a, const N: usize, const Q: usize, const L: usize, S: ?Sized>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    system: &'a S,
+    lin: &'a MechanicalBlocks<N, Q, F64s<L>>,
+    ok: Mask<L>,
+    first: usize,
+}
+
+impl<const N: usize, const Q: usize, const L: usize, S> step::StageOps<F64s<L>>
+    for LaneStages<'_, N, Q, L, S>
+where
+    S: LaneSystem<N, L> + ?Sized,
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    #[inline(always)]
+    fn eval(&mut self, mut t: F64s<L>, y: &mut [F64s<L>], f: &mut [F64s<L>]) {
+        mirror(&mut t, y, self.ok, self.first);
+        let y: &[F64s<L>; N] = (&*y).try_into().expect("N states");
+        let f: &mut [F64s<L>; N] = f.try_into().expect("N states");
+        self.system.rhs(t, y, f)
+    }
+
+    #[inline(always)]
+    fn solve(&mut self, v: &mut [F64s<L>]) {
+        self.lin
+            .solve_lanes(v.try_into().expect("N states"), self.ok)
+    }
+}
+
+/// A phase of the lane loop as a [`Kernel`], run at the driver's instruction set: its
+/// lane arithmetic (the W factorisation, the stage sums and solves, the error norm) is
+/// inlined into it and so compiled for that level. The system's own functions are
+/// called, not inlined: a system dispatches them itself (as the arm's lanes do).
+enum Phase {
+    Eval,
+    Derivatives,
+    Attempt,
+}
+
+struct PhaseRun<'r, 'a, const N: usize, const Q: usize, const L: usize, S: ?Sized>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    phase: Phase,
+    lanes: &'r mut Lanes<'a, N, Q, L, S>,
+    controls: &'r mut [Control; L],
+}
+
+impl<const N: usize, const Q: usize, const L: usize, S> Kernel for PhaseRun<'_, '_, N, Q, L, S>
+where
+    S: LaneSystem<N, L> + ?Sized,
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        match self.phase {
+            Phase::Eval => self.lanes.eval_phase(self.controls),
+            Phase::Derivatives => self.lanes.derivatives_phase(self.controls),
+            Phase::Attempt => self.lanes.attempt_phase(self.controls),
         }
     }
 }
@@ -579,6 +652,26 @@ impl Rosenbrock {
         S: LaneSystem<N, L> + ?Sized,
         Const<N>: DimMin<Const<N>, Output = Const<N>>,
     {
+        self.integrate_lanes_at::<N, Q, L, S>(Isa::current(), system)
+    }
+
+    /// [`Rosenbrock::integrate_lanes`] with the driver's lane arithmetic compiled for
+    /// `isa` (one the CPU has, see [`Isa::supported`]); the system's functions run at
+    /// whatever level the system chooses. The results are bitwise the same at every
+    /// level, only the speed differs.
+    ///
+    /// # Panics
+    ///
+    /// As [`Rosenbrock::integrate_lanes`], and if the CPU lacks `isa`.
+    pub fn integrate_lanes_at<const N: usize, const Q: usize, const L: usize, S>(
+        &self,
+        isa: Isa,
+        system: &mut S,
+    ) -> LaneStats
+    where
+        S: LaneSystem<N, L> + ?Sized,
+        Const<N>: DimMin<Const<N>, Output = Const<N>>,
+    {
         assert!(L > 0, "integrate_lanes needs at least one lane");
         let zero = [F64s::splat(0.0); N];
         let mut tol = ([f64::NAN; N], [f64::NAN; N]);
@@ -639,15 +732,20 @@ impl Rosenbrock {
                     w == Wait::Attempt
                 }
             };
-            if eval {
-                lanes.eval_phase(&controls);
+            let phase = if eval {
+                Phase::Eval
             } else if derivatives {
-                lanes.derivatives_phase(&controls);
+                Phase::Derivatives
             } else if attempt {
-                lanes.attempt_phase(&mut controls);
+                Phase::Attempt
             } else {
                 break;
-            }
+            };
+            isa.run(PhaseRun {
+                phase,
+                lanes: &mut lanes,
+                controls: &mut controls,
+            });
             for (l, c) in controls.iter_mut().enumerate() {
                 if served(c.wait) {
                     c.resume(self, l, &mut lanes);

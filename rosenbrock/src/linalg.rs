@@ -390,17 +390,20 @@ where
     }
 
     /// The Jacobian, column-major: `jacobian_lanes()[j][i]` = ∂f_i/∂y_j.
+    #[inline(always)]
     pub fn jacobian_lanes(&self) -> &[[R; N]; N] {
         &self.jac
     }
 
     /// The Jacobian's storage, for the system to write.
+    #[inline(always)]
     pub fn jacobian_lanes_mut(&mut self) -> &mut [[R; N]; N] {
         &mut self.jac
     }
 
     /// Factorises `shift·I − J` in the lanes of `part`; returns the lanes whose matrix is
     /// singular (or not finite). Other lanes are left unfactorised.
+    #[inline(always)]
     pub fn factor_lanes(&mut self, shift: R, part: R::Bool) -> R::Bool {
         let jac = &self.jac;
         self.shift = shift;
@@ -495,6 +498,7 @@ where
 
     /// Overwrites `rhs` with `W⁻¹ rhs` in the lanes of `ok`, with the last
     /// factorisation (other lanes get garbage).
+    #[inline(always)]
     pub fn solve_lanes(&self, rhs: &mut [R; N], ok: R::Bool) {
         let mut saved = R::per_lane(|_| [0.0; N]);
         let dense_ok = ok & self.dense;
@@ -527,7 +531,7 @@ where
     }
 
     /// The structured solve in every lane.
-    #[inline]
+    #[inline(always)]
     fn solve_structured(&self, rhs: &mut [R; N]) {
         let hp = self.hp;
         let jac = &self.jac;

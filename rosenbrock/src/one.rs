@@ -265,8 +265,10 @@ impl<'a, B: Backend, S: System + ?Sized, O: FnMut(f64, &[f64])> One<'a, B, S, O>
             w.y_stage.as_mut(),
             w.f_stage.as_mut(),
             w.y_new.as_mut(),
-            |t, y, f| system.rhs(t, y, f),
-            |v| lin.solve(v),
+            &mut (
+                |t, y: &mut [f64], f: &mut [f64]| system.rhs(t, y, f),
+                |v: &mut [f64]| lin.solve(v),
+            ),
         );
         control.count_attempt(evals, count);
         self.outcome = if !all_finite(w.y_new.as_ref()) {

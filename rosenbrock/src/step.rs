@@ -15,7 +15,7 @@ use lanes::{Bool, Real};
 use crate::tableau::{DenseOutput, Tableau};
 
 /// `y += a · x`, one coefficient for all lanes.
-#[inline]
+#[inline(always)]
 pub(crate) fn axpy<R: Real>(y: &mut [R], a: f64, x: &[R]) {
     for (yk, &xk) in y.iter_mut().zip(x) {
         *yk += xk * a;
@@ -23,7 +23,7 @@ pub(crate) fn axpy<R: Real>(y: &mut [R], a: f64, x: &[R]) {
 }
 
 /// `y += a · x` with a coefficient per lane.
-#[inline]
+#[inline(always)]
 fn axpy_lanes<R: Real>(y: &mut [R], a: R, x: &[R]) {
     for (yk, &xk) in y.iter_mut().zip(x) {
         *yk += a * xk;
@@ -32,7 +32,7 @@ fn axpy_lanes<R: Real>(y: &mut [R], a: R, x: &[R]) {
 
 /// `y += a · x` in the lanes where `a` is non-zero; the others keep `y` (the `f64` code
 /// skips a zero coefficient, and `0 · ∞` would otherwise give NaN).
-#[inline]
+#[inline(always)]
 fn axpy_nonzero<R: Real>(y: &mut [R], a: R, x: &[R]) {
     let zero = a.eq_lanes(R::splat(0.0));
     if !zero.any() {
@@ -44,14 +44,37 @@ fn axpy_nonzero<R: Real>(y: &mut [R], a: R, x: &[R]) {
     }
 }
 
+/// What a driver does for [`stages`] at each stage: evaluate f and solve with W.
+///
+/// A trait rather than two closures so that the lane driver's implementation, marked
+/// `#[inline(always)]`, is compiled into its caller at the caller's instruction set
+/// (`lanes::Isa::run`); a closure LLVM does not inline would be compiled for the baseline.
+pub(crate) trait StageOps<R> {
+    /// f at a stage point `(t, y)` into `f` (a lane driver may overwrite `y` in lanes
+    /// that take no part).
+    fn eval(&mut self, t: R, y: &mut [R], f: &mut [R]);
+    /// Overwrites `v` with `W⁻¹ v`.
+    fn solve(&mut self, v: &mut [R]);
+}
+
+/// Two closures, `(eval, solve)`, for the single solve.
+impl<R, E: FnMut(R, &mut [R], &mut [R]), S: FnMut(&mut [R])> StageOps<R> for (E, S) {
+    #[inline(always)]
+    fn eval(&mut self, t: R, y: &mut [R], f: &mut [R]) {
+        (self.0)(t, y, f)
+    }
+    #[inline(always)]
+    fn solve(&mut self, v: &mut [R]) {
+        (self.1)(v)
+    }
+}
+
 /// The stages of one attempt of size `h` from `(t, y)`, each lane with its own `t` and
 /// `h`: `u[i]` for `i < count`, then `y_new` (the last stage point when the method is
-/// FSAL and all stages ran, else `y + Σ m_j u_j`). `eval(t, y, f)` evaluates f at a
-/// stage point (a lane driver may overwrite `y` in lanes that take no part); `solve(v)`
-/// overwrites `v` with `W⁻¹ v`. `ft` is ∂f/∂t (`None` for an autonomous system).
-/// Returns the number of f evaluations.
+/// FSAL and all stages ran, else `y + Σ m_j u_j`), with f and the W solves of `ops`.
+/// `ft` is ∂f/∂t (`None` for an autonomous system). Returns the number of f evaluations.
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(always)]
 pub(crate) fn stages<R: Real, V: AsRef<[R]> + AsMut<[R]>>(
     tab: &Tableau,
     same_point: &[bool],
@@ -65,8 +88,7 @@ pub(crate) fn stages<R: Real, V: AsRef<[R]> + AsMut<[R]>>(
     y_stage: &mut [R],
     f_stage: &mut [R],
     y_new: &mut [R],
-    mut eval: impl FnMut(R, &mut [R], &mut [R]),
-    mut solve: impl FnMut(&mut [R]),
+    ops: &mut impl StageOps<R>,
 ) -> usize {
     let mut evals = 0;
     for i in 0..count {
@@ -78,7 +100,7 @@ pub(crate) fn stages<R: Real, V: AsRef<[R]> + AsMut<[R]>>(
                     axpy(y_stage, a, u[j].as_ref());
                 }
             }
-            eval(t + h * tab.c[i], y_stage, f_stage);
+            ops.eval(t + h * tab.c[i], y_stage, f_stage);
             evals += 1;
         }
         let (done, rest) = u.split_at_mut(i);
@@ -96,7 +118,7 @@ pub(crate) fn stages<R: Real, V: AsRef<[R]> + AsMut<[R]>>(
                 axpy_lanes(ui, h * tab.d[i], ft);
             }
         }
-        solve(ui);
+        ops.solve(ui);
     }
     if tab.fsal && count == tab.stages {
         // The last stage point is y_new; copying it makes the f reuse exact.
@@ -115,7 +137,7 @@ pub(crate) fn stages<R: Real, V: AsRef<[R]> + AsMut<[R]>>(
 
 /// `sqrt(mean_k (x_k / (atol_k + rtol_k · max(|a_k|, |b_k|)))²)`: Hairer's weighted RMS
 /// norm, per lane.
-#[inline]
+#[inline(always)]
 pub(crate) fn weighted_rms<R: Real>(atol: &[f64], rtol: &[f64], x: &[R], a: &[R], b: &[R]) -> R {
     let mut sum = R::splat(0.0);
     for k in 0..x.len() {
@@ -128,7 +150,7 @@ pub(crate) fn weighted_rms<R: Real>(atol: &[f64], rtol: &[f64], x: &[R], a: &[R]
 
 /// The weighted RMS norm of the error estimate `Σ e_j u_j` of the last attempt (into
 /// `err`), measured against `y` and `y_new`; a non-finite norm counts as infinite.
-#[inline]
+#[inline(always)]
 pub(crate) fn error_norm<R: Real, V: AsRef<[R]>>(
     tab: &Tableau,
     u: &[V],

@@ -28,6 +28,9 @@ fn run<const L: usize>(method: Method, tasks: &[Params]) -> bool {
 }
 
 fn main() {
+    // The instruction-set level is chosen once per process, at its first use (reading
+    // THROWSIM_ISA allocates); what is counted here is each call's own allocations.
+    let _ = lanes::Isa::current();
     let tasks: Vec<Params> = (0..24)
         .map(|s| Params::random(s + 1, 0.3 + 0.2 * (s % 4) as f64))
         .collect();

@@ -10,7 +10,7 @@ use rosenbrock::{Method, Options, Rosenbrock};
 use runtime::model::dynamics::ArmDynamics;
 use runtime::model::generated::arm::{Arm, DIM, N_MUSCLES};
 use runtime::model::schedule::MusclePhase;
-use runtime::simulate::lanes::{simulate_lanes, simulate_many};
+use runtime::simulate::lanes::{simulate_lanes, simulate_lanes_at, simulate_many};
 use runtime::simulate::throw::{simulate, Detail, Throw, ThrowError};
 
 use common::{bundled, random_phases, random_state, Rng};
@@ -77,6 +77,26 @@ fn lanes_give_the_scalar_throws_bit_for_bit() {
         assert_eq!(lanes.len(), models.len());
         for (i, m) in models.iter().enumerate() {
             assert_same(i, &lanes[i], &scalar(m, &s));
+        }
+    }
+}
+
+#[test]
+fn every_instruction_set_level_gives_the_scalar_throws_bit_for_bit() {
+    // The lane kernels compiled for each level this CPU has (the dispatch of
+    // `lanes::Isa::run`): the numbers may not depend on the vector width or on FMA
+    // being available. On this project's development and CI machine that is all three.
+    let models = jittered(24, 11);
+    let refs: Vec<&Model> = models.iter().collect();
+    let arm = Arm::from_model(&models[0]).unwrap();
+    let s = solver(Method::Rodas5P, 1e-4);
+    let one: Vec<_> = models.iter().map(|m| scalar(m, &s)).collect();
+    let levels = lanes::Isa::supported();
+    eprintln!("levels compared: {levels:?}");
+    for isa in levels {
+        let got = simulate_lanes_at::<8>(isa, &arm, &refs, &s);
+        for i in 0..models.len() {
+            assert_same(i, &got[i], &one[i]);
         }
     }
 }

@@ -172,6 +172,7 @@ pub fn bench(a: &BenchArgs) -> Result<(), Failure> {
             "cores": cores,
             "method": format!("{method:?}"),
             "rtol": rtol,
+            "isa": lanes::Isa::current().name(),
         });
         println!("{v}");
     } else {
@@ -180,6 +181,18 @@ pub fn bench(a: &BenchArgs) -> Result<(), Failure> {
             a.throws,
             rate / threads as f64
         );
+        if lane_pass.is_some() {
+            println!(
+                "  lane kernels compiled for {} (this CPU has: {}; {} forces one)",
+                lanes::Isa::current(),
+                lanes::Isa::supported()
+                    .iter()
+                    .map(|i| i.name())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                lanes::ISA_ENV
+            );
+        }
         if let (Some(sr), true) = (scalar_rate, lane_pass.is_some()) {
             println!(
                 "  one throw at a time: {sr:.0} throws/s ({:.2}x slower), the same numbers",

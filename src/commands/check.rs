@@ -61,5 +61,14 @@ pub fn check(spec: Option<&Path>) -> Result<(), Failure> {
             path.display()
         );
     }
+    println!(
+        "  lane kernels: compiled for {} on this CPU (it has: {})",
+        lanes::Isa::current(),
+        lanes::Isa::supported()
+            .iter()
+            .map(|i| i.name())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     Ok(())
 }

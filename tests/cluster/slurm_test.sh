@@ -14,8 +14,12 @@
 #   3. cancel:   one task of the array cancelled mid-run, the merge that then never starts
 #                cancelled, and the same submission again: the cut shard goes on from its
 #                rows, the finished ones end at once, and the merge is the single run.
+#   4. other CPU: the job script again, its tasks on a node whose CPU is older than the one
+#                that built the binary (qemu-x86_64 -cpu Nehalem: SSE4.2, no AVX), which
+#                must run it, at the baseline level, to the single run's bytes.
 #
-# Needs root (it starts the daemons) and the packages above plus `parallel`; .ci/run
+# Needs root (it starts the daemons) and the packages above plus `parallel` and
+# `qemu-user`; .ci/run
 # installs them where missing. Without them it prints SKIPPED and exits 0, except under CI
 # (CI set), where it fails. Every daemon it starts is stopped by its PID when it ends,
 # however it ends (short of SIGKILL). KEEP_CLUSTER_TMP=1 keeps the temporary folder.
@@ -36,7 +40,7 @@ skip() {
   if [ -n "${CI:-}" ]; then
     fail "under CI (CI set) this test must run"
   fi
-  echo "cluster: 0 passed, 0 failed, 3 skipped"
+  echo "cluster: 0 passed, 0 failed, 4 skipped"
   exit 0
 }
 
@@ -47,11 +51,11 @@ active() {
 
 [ "$(id -u)" = 0 ] || skip "needs root (it starts munged, slurmctld and slurmd)"
 missing=()
-for c in munged mungekey slurmctld slurmd sbatch squeue sinfo scontrol scancel parallel; do
+for c in munged mungekey slurmctld slurmd sbatch squeue sinfo scontrol scancel parallel qemu-x86_64; do
   command -v "$c" >/dev/null 2>&1 || missing+=("$c")
 done
 if [ ${#missing[@]} -gt 0 ]; then
-  skip "missing ${missing[*]}: apt-get install slurmctld slurmd slurm-client munge parallel"
+  skip "missing ${missing[*]}: apt-get install slurmctld slurmd slurm-client munge parallel qemu-user"
 fi
 
 # The binary under test: the argument, else the workspace's release build.
@@ -422,6 +426,35 @@ for k in 2 3 4; do resumed_from "$k" "$(size "$k")"; done
 same_as_single "$dir" "$full" "cancel"
 passed=$((passed + 1))
 say "ok: cancel: shard 1/4's task cancelled at $cut of its $(size 1) rows, submitted again, merged equal to the single run ($((SECONDS - t)) s)"
+
+# --- 4. compute nodes with an older CPU than the build machine's -------------------------
+
+t=$SECONDS
+# The node's CPU: Nehalem (x86-64-v2, no AVX), emulated. The binary was built on this
+# machine (AVX2 or AVX-512); a `-C target-cpu=native` build dies here with SIGILL.
+node_cpu=Nehalem
+older=$tmp/home/older-node-throwsim
+cat >"$older" <<WRAP
+#!/bin/sh
+exec qemu-x86_64 -cpu $node_cpu "$bin" "\$@"
+WRAP
+chmod +x "$older"
+level=$("$older" check 2>/dev/null | sed -n 's/^  lane kernels: compiled for \([a-z0-9]*\) .*/\1/p')
+[ "$level" = baseline ] ||
+  fail "other CPU: under qemu -cpu $node_cpu the binary runs at '$level', not the baseline"
+dir=$tmp/other-cpu
+project "$dir" 0.200 0.260
+script=$(replaced "$job" "--array=1-16" "--array=1-3")
+script=$(replaced "$script" "--cpus-per-task=4" "--cpus-per-task=1")
+export THROWSIM=$older
+submit "$dir" "$script"
+wait_queue
+completed "$ARRAY"
+completed "$MERGE"
+ls "$dir"/out/SHORT1.shard{1of3,2of3,3of3}.csv >/dev/null
+same_as_single "$dir" "$small" "other CPU"
+passed=$((passed + 1))
+say "ok: other CPU: 3 array tasks on an emulated $node_cpu (baseline level) and the merge equal this machine's single run ($((SECONDS - t)) s)"
 
 say "all in $((SECONDS - started)) s"
 echo "cluster: $passed passed, 0 failed"

@@ -816,6 +816,21 @@ impl Arm {
     where
         f64: Scalar<R>,
     {
+        self.rhs_inline(t, y, ph, dy)
+    }
+    /// [`Arm::rhs`], always inlined: for a kernel that compiles it at its own
+    /// instruction set (`lanes::Isa::run`).
+    #[inline(always)]
+    pub fn rhs_inline<R: Real>(
+        &self,
+        t: R,
+        y: &[R; DIM],
+        ph: &Phases<R>,
+        dy: &mut [R; DIM],
+    )
+    where
+        f64: Scalar<R>,
+    {
         let (p, d) = (&self.p, &self.d);
         let t1 = y[VELOCITY_SHOULDER] + y[VELOCITY_ELBOW];
         let t2 = y[VELOCITY_WRIST] + t1;
@@ -858,26 +873,21 @@ impl Arm {
         let t33 = -t32;
         let t34 = -(d.k12 * (p.forearm_length_m * t30));
         let t35 = -t;
-        let se_activation = R::if_else(
-            ph[SE].active,
-            || ph[SE].base + ph[SE].amp * ((ph[SE].t0_s + t35) / ph[SE].tau_s).exp(),
-            || R::ZERO,
+        let se_activation = ::lanes::branch!(
+            ph[SE].active, ph[SE].base + ph[SE].amp * ((ph[SE].t0_s + t35) / ph[SE]
+            .tau_s).exp(), R::ZERO
         );
         let se_sec_stretch = y[CC_SE] - y[ANGLE_SHOULDER];
         let se_sec_torque_active = se_activation * d.se_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[SE].active,
-                    || (se_sec_stretch * d.se_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[SE].active, (se_sec_stretch * d.se_k2sec).exp(), R::ONE
                 ));
         let t36 = p.shoulder_flexion_sign * (y[CC_SE] + d.k18) + d.k19;
         let t37 = p.se_mmax_nm
             * (se_activation
-                * (R::if_else(
-                    ph[SE].active,
-                    || (-(t36 / p.se_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[SE].active, (- (t36 / p.se_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.se_mxsl_per_rad * t36));
         let se_isometric_torque = R::splat(d.se_mh_floor).max(t37);
         let se_bh = p.se_mvsh
@@ -889,52 +899,33 @@ impl Arm {
         let se_lengthening_pole = d.mvml_minus_1
             * (se_isometric_torque * d.se_pole_shape);
         let t41 = p.lengthening_pole_fraction * se_lengthening_pole;
-        let se_cc_velocity = R::if_else(
-            ph[SE].active,
-            || R::if_else(
-                se_sec_torque_active.lt(se_isometric_torque),
-                || {
-                    se_bh * (se_isometric_torque - t38)
-                        / (t38 + p.se_mvsh * se_isometric_torque)
-                },
-                || R::if_else(
-                    t40.lt(t41),
-                    || -(t39 * (t40 / (se_lengthening_pole - t40))),
-                    || {
-                        -(t39
-                            * (d.pole_continuation_0
-                                + (t40 - t41)
-                                    / (se_lengthening_pole * d.pole_continuation_1)))
-                    },
-                ),
-            ),
-            || y[VELOCITY_SHOULDER],
+        let se_cc_velocity = ::lanes::branch!(
+            ph[SE].active, ::lanes::branch!(se_sec_torque_active.lt(se_isometric_torque),
+            se_bh * (se_isometric_torque - t38) / (t38 + p.se_mvsh *
+            se_isometric_torque), ::lanes::branch!(t40.lt(t41), - (t39 * (t40 /
+            (se_lengthening_pole - t40))), - (t39 * (d.pole_continuation_0 + (t40 - t41)
+            / (se_lengthening_pole * d.pole_continuation_1))))), y[VELOCITY_SHOULDER]
         );
         let se_sec_torque = R::select(ph[SE].active, se_sec_torque_active, R::ZERO);
         let t42 = y[ANGLE_SHOULDER] + d.k18;
         let se_pec_torque = d.se_k1pec * (-1.0 + (-(t42 * d.se_k2pec)).exp())
             - p.se_pesl_nm_per_rad * t42;
         let se_torque = se_sec_torque + se_pec_torque;
-        let sf_activation = R::if_else(
-            ph[SF].active,
-            || ph[SF].base + ph[SF].amp * ((ph[SF].t0_s + t35) / ph[SF].tau_s).exp(),
-            || R::ZERO,
+        let sf_activation = ::lanes::branch!(
+            ph[SF].active, ph[SF].base + ph[SF].amp * ((ph[SF].t0_s + t35) / ph[SF]
+            .tau_s).exp(), R::ZERO
         );
         let sf_sec_stretch = y[ANGLE_SHOULDER] + y[CC_SF];
         let sf_sec_torque_active = sf_activation * d.sf_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[SF].active,
-                    || (sf_sec_stretch * d.sf_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[SF].active, (sf_sec_stretch * d.sf_k2sec).exp(), R::ONE
                 ));
         let t43 = p.shoulder_flexion_sign * (d.k18 - y[CC_SF]) + d.k29;
         let t44 = p.sf_mmax_nm
             * (sf_activation
-                * (R::if_else(
-                    ph[SF].active,
-                    || (-(t43 / p.sf_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[SF].active, (- (t43 / p.sf_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.sf_mxsl_per_rad * t43));
         let sf_isometric_torque = R::splat(d.sf_mh_floor).max(t44);
         let sf_bh = p.sf_mvsh
@@ -946,51 +937,32 @@ impl Arm {
         let sf_lengthening_pole = d.mvml_minus_1
             * (sf_isometric_torque * d.sf_pole_shape);
         let t48 = p.lengthening_pole_fraction * sf_lengthening_pole;
-        let sf_cc_velocity = R::if_else(
-            ph[SF].active,
-            || R::if_else(
-                sf_sec_torque_active.lt(sf_isometric_torque),
-                || {
-                    sf_bh * (sf_isometric_torque - t45)
-                        / (t45 + p.sf_mvsh * sf_isometric_torque)
-                },
-                || R::if_else(
-                    t47.lt(t48),
-                    || -(t46 * (t47 / (sf_lengthening_pole - t47))),
-                    || {
-                        -(t46
-                            * (d.pole_continuation_0
-                                + (t47 - t48)
-                                    / (d.pole_continuation_1 * sf_lengthening_pole)))
-                    },
-                ),
-            ),
-            || -y[VELOCITY_SHOULDER],
+        let sf_cc_velocity = ::lanes::branch!(
+            ph[SF].active, ::lanes::branch!(sf_sec_torque_active.lt(sf_isometric_torque),
+            sf_bh * (sf_isometric_torque - t45) / (t45 + p.sf_mvsh *
+            sf_isometric_torque), ::lanes::branch!(t47.lt(t48), - (t46 * (t47 /
+            (sf_lengthening_pole - t47))), - (t46 * (d.pole_continuation_0 + (t47 - t48)
+            / (d.pole_continuation_1 * sf_lengthening_pole))))), - y[VELOCITY_SHOULDER]
         );
         let sf_sec_torque = R::select(ph[SF].active, sf_sec_torque_active, R::ZERO);
         let sf_pec_torque = d.sf_k1pec * (-1.0 + (t42 * d.sf_k2pec).exp())
             + p.sf_pesl_nm_per_rad * t42;
         let sf_torque = sf_sec_torque + sf_pec_torque;
-        let ee_activation = R::if_else(
-            ph[EE].active,
-            || ph[EE].base + ph[EE].amp * ((ph[EE].t0_s + t35) / ph[EE].tau_s).exp(),
-            || R::ZERO,
+        let ee_activation = ::lanes::branch!(
+            ph[EE].active, ph[EE].base + ph[EE].amp * ((ph[EE].t0_s + t35) / ph[EE]
+            .tau_s).exp(), R::ZERO
         );
         let ee_sec_stretch = y[CC_EE] - y[ANGLE_ELBOW];
         let ee_sec_torque_active = ee_activation * d.ee_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[EE].active,
-                    || (ee_sec_stretch * d.ee_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[EE].active, (ee_sec_stretch * d.ee_k2sec).exp(), R::ONE
                 ));
         let t49 = p.elbow_flexion_sign * (y[CC_EE] + d.k36) + d.k37;
         let t50 = p.ee_mmax_nm
             * (ee_activation
-                * (R::if_else(
-                    ph[EE].active,
-                    || (-(t49 / p.ee_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[EE].active, (- (t49 / p.ee_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.ee_mxsl_per_rad * t49));
         let ee_isometric_torque = R::splat(d.ee_mh_floor).max(t50);
         let ee_bh = p.ee_mvsh
@@ -1002,52 +974,33 @@ impl Arm {
         let ee_lengthening_pole = d.mvml_minus_1
             * (ee_isometric_torque * d.ee_pole_shape);
         let t54 = p.lengthening_pole_fraction * ee_lengthening_pole;
-        let ee_cc_velocity = R::if_else(
-            ph[EE].active,
-            || R::if_else(
-                ee_sec_torque_active.lt(ee_isometric_torque),
-                || {
-                    ee_bh * (ee_isometric_torque - t51)
-                        / (t51 + p.ee_mvsh * ee_isometric_torque)
-                },
-                || R::if_else(
-                    t53.lt(t54),
-                    || -(t52 * (t53 / (ee_lengthening_pole - t53))),
-                    || {
-                        -(t52
-                            * (d.pole_continuation_0
-                                + (t53 - t54)
-                                    / (d.pole_continuation_1 * ee_lengthening_pole)))
-                    },
-                ),
-            ),
-            || y[VELOCITY_ELBOW],
+        let ee_cc_velocity = ::lanes::branch!(
+            ph[EE].active, ::lanes::branch!(ee_sec_torque_active.lt(ee_isometric_torque),
+            ee_bh * (ee_isometric_torque - t51) / (t51 + p.ee_mvsh *
+            ee_isometric_torque), ::lanes::branch!(t53.lt(t54), - (t52 * (t53 /
+            (ee_lengthening_pole - t53))), - (t52 * (d.pole_continuation_0 + (t53 - t54)
+            / (d.pole_continuation_1 * ee_lengthening_pole))))), y[VELOCITY_ELBOW]
         );
         let ee_sec_torque = R::select(ph[EE].active, ee_sec_torque_active, R::ZERO);
         let t55 = y[ANGLE_ELBOW] + d.k36;
         let ee_pec_torque = d.ee_k1pec * (-1.0 + (-(t55 * d.ee_k2pec)).exp())
             - p.ee_pesl_nm_per_rad * t55;
         let ee_torque = ee_sec_torque + ee_pec_torque;
-        let ef_activation = R::if_else(
-            ph[EF].active,
-            || ph[EF].base + ph[EF].amp * ((ph[EF].t0_s + t35) / ph[EF].tau_s).exp(),
-            || R::ZERO,
+        let ef_activation = ::lanes::branch!(
+            ph[EF].active, ph[EF].base + ph[EF].amp * ((ph[EF].t0_s + t35) / ph[EF]
+            .tau_s).exp(), R::ZERO
         );
         let ef_sec_stretch = y[ANGLE_ELBOW] + y[CC_EF];
         let ef_sec_torque_active = ef_activation * d.ef_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[EF].active,
-                    || (ef_sec_stretch * d.ef_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[EF].active, (ef_sec_stretch * d.ef_k2sec).exp(), R::ONE
                 ));
         let t56 = p.elbow_flexion_sign * (d.k36 - y[CC_EF]) + d.k44;
         let t57 = p.ef_mmax_nm
             * (ef_activation
-                * (R::if_else(
-                    ph[EF].active,
-                    || (-(t56 / p.ef_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[EF].active, (- (t56 / p.ef_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.ef_mxsl_per_rad * t56));
         let ef_isometric_torque = R::splat(d.ef_mh_floor).max(t57);
         let ef_bh = p.ef_mvsh
@@ -1059,51 +1012,32 @@ impl Arm {
         let ef_lengthening_pole = d.mvml_minus_1
             * (ef_isometric_torque * d.ef_pole_shape);
         let t61 = p.lengthening_pole_fraction * ef_lengthening_pole;
-        let ef_cc_velocity = R::if_else(
-            ph[EF].active,
-            || R::if_else(
-                ef_sec_torque_active.lt(ef_isometric_torque),
-                || {
-                    ef_bh * (ef_isometric_torque - t58)
-                        / (t58 + p.ef_mvsh * ef_isometric_torque)
-                },
-                || R::if_else(
-                    t60.lt(t61),
-                    || -(t59 * (t60 / (ef_lengthening_pole - t60))),
-                    || {
-                        -(t59
-                            * (d.pole_continuation_0
-                                + (t60 - t61)
-                                    / (d.pole_continuation_1 * ef_lengthening_pole)))
-                    },
-                ),
-            ),
-            || -y[VELOCITY_ELBOW],
+        let ef_cc_velocity = ::lanes::branch!(
+            ph[EF].active, ::lanes::branch!(ef_sec_torque_active.lt(ef_isometric_torque),
+            ef_bh * (ef_isometric_torque - t58) / (t58 + p.ef_mvsh *
+            ef_isometric_torque), ::lanes::branch!(t60.lt(t61), - (t59 * (t60 /
+            (ef_lengthening_pole - t60))), - (t59 * (d.pole_continuation_0 + (t60 - t61)
+            / (d.pole_continuation_1 * ef_lengthening_pole))))), - y[VELOCITY_ELBOW]
         );
         let ef_sec_torque = R::select(ph[EF].active, ef_sec_torque_active, R::ZERO);
         let ef_pec_torque = d.ef_k1pec * (-1.0 + (t55 * d.ef_k2pec).exp())
             + p.ef_pesl_nm_per_rad * t55;
         let ef_torque = ef_sec_torque + ef_pec_torque;
-        let wf_activation = R::if_else(
-            ph[WF].active,
-            || ph[WF].base + ph[WF].amp * ((ph[WF].t0_s + t35) / ph[WF].tau_s).exp(),
-            || R::ZERO,
+        let wf_activation = ::lanes::branch!(
+            ph[WF].active, ph[WF].base + ph[WF].amp * ((ph[WF].t0_s + t35) / ph[WF]
+            .tau_s).exp(), R::ZERO
         );
         let wf_sec_stretch = y[CC_WF] - y[ANGLE_WRIST];
         let wf_sec_torque_active = wf_activation * d.wf_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[WF].active,
-                    || (wf_sec_stretch * d.wf_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[WF].active, (wf_sec_stretch * d.wf_k2sec).exp(), R::ONE
                 ));
         let t62 = p.wrist_flexion_sign * (y[CC_WF] + d.k51) + d.k52;
         let t63 = p.wf_mmax_nm
             * (wf_activation
-                * (R::if_else(
-                    ph[WF].active,
-                    || (-(t62 / p.wf_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[WF].active, (- (t62 / p.wf_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.wf_mxsl_per_rad * t62));
         let wf_isometric_torque = R::splat(d.wf_mh_floor).max(t63);
         let wf_bh = p.wf_mvsh
@@ -1115,52 +1049,33 @@ impl Arm {
         let wf_lengthening_pole = d.mvml_minus_1
             * (wf_isometric_torque * d.wf_pole_shape);
         let t67 = p.lengthening_pole_fraction * wf_lengthening_pole;
-        let wf_cc_velocity = R::if_else(
-            ph[WF].active,
-            || R::if_else(
-                wf_sec_torque_active.lt(wf_isometric_torque),
-                || {
-                    wf_bh * (wf_isometric_torque - t64)
-                        / (t64 + p.wf_mvsh * wf_isometric_torque)
-                },
-                || R::if_else(
-                    t66.lt(t67),
-                    || -(t65 * (t66 / (wf_lengthening_pole - t66))),
-                    || {
-                        -(t65
-                            * (d.pole_continuation_0
-                                + (t66 - t67)
-                                    / (d.pole_continuation_1 * wf_lengthening_pole)))
-                    },
-                ),
-            ),
-            || y[VELOCITY_WRIST],
+        let wf_cc_velocity = ::lanes::branch!(
+            ph[WF].active, ::lanes::branch!(wf_sec_torque_active.lt(wf_isometric_torque),
+            wf_bh * (wf_isometric_torque - t64) / (t64 + p.wf_mvsh *
+            wf_isometric_torque), ::lanes::branch!(t66.lt(t67), - (t65 * (t66 /
+            (wf_lengthening_pole - t66))), - (t65 * (d.pole_continuation_0 + (t66 - t67)
+            / (d.pole_continuation_1 * wf_lengthening_pole))))), y[VELOCITY_WRIST]
         );
         let wf_sec_torque = R::select(ph[WF].active, wf_sec_torque_active, R::ZERO);
         let t68 = y[ANGLE_WRIST] + d.k51;
         let wf_pec_torque = d.wf_k1pec * (-1.0 + (-(t68 * d.wf_k2pec)).exp())
             - p.wf_pesl_nm_per_rad * t68;
         let wf_torque = wf_sec_torque + wf_pec_torque;
-        let we_activation = R::if_else(
-            ph[WE].active,
-            || ph[WE].base + ph[WE].amp * ((ph[WE].t0_s + t35) / ph[WE].tau_s).exp(),
-            || R::ZERO,
+        let we_activation = ::lanes::branch!(
+            ph[WE].active, ph[WE].base + ph[WE].amp * ((ph[WE].t0_s + t35) / ph[WE]
+            .tau_s).exp(), R::ZERO
         );
         let we_sec_stretch = y[ANGLE_WRIST] + y[CC_WE];
         let we_sec_torque_active = we_activation * d.we_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[WE].active,
-                    || (we_sec_stretch * d.we_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[WE].active, (we_sec_stretch * d.we_k2sec).exp(), R::ONE
                 ));
         let t69 = p.wrist_flexion_sign * (d.k51 - y[CC_WE]) + d.k59;
         let t70 = p.we_mmax_nm
             * (we_activation
-                * (R::if_else(
-                    ph[WE].active,
-                    || (-(t69 / p.we_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[WE].active, (- (t69 / p.we_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.we_mxsl_per_rad * t69));
         let we_isometric_torque = R::splat(d.we_mh_floor).max(t70);
         let we_bh = p.we_mvsh
@@ -1172,26 +1087,12 @@ impl Arm {
         let we_lengthening_pole = d.mvml_minus_1
             * (we_isometric_torque * d.we_pole_shape);
         let t74 = p.lengthening_pole_fraction * we_lengthening_pole;
-        let we_cc_velocity = R::if_else(
-            ph[WE].active,
-            || R::if_else(
-                we_sec_torque_active.lt(we_isometric_torque),
-                || {
-                    we_bh * (we_isometric_torque - t71)
-                        / (t71 + p.we_mvsh * we_isometric_torque)
-                },
-                || R::if_else(
-                    t73.lt(t74),
-                    || -(t72 * (t73 / (we_lengthening_pole - t73))),
-                    || {
-                        -(t72
-                            * (d.pole_continuation_0
-                                + (t73 - t74)
-                                    / (d.pole_continuation_1 * we_lengthening_pole)))
-                    },
-                ),
-            ),
-            || -y[VELOCITY_WRIST],
+        let we_cc_velocity = ::lanes::branch!(
+            ph[WE].active, ::lanes::branch!(we_sec_torque_active.lt(we_isometric_torque),
+            we_bh * (we_isometric_torque - t71) / (t71 + p.we_mvsh *
+            we_isometric_torque), ::lanes::branch!(t73.lt(t74), - (t72 * (t73 /
+            (we_lengthening_pole - t73))), - (t72 * (d.pole_continuation_0 + (t73 - t74)
+            / (d.pole_continuation_1 * we_lengthening_pole))))), - y[VELOCITY_WRIST]
         );
         let we_sec_torque = R::select(ph[WE].active, we_sec_torque_active, R::ZERO);
         let we_pec_torque = d.we_k1pec * (-1.0 + (t68 * d.we_k2pec).exp())
@@ -1250,6 +1151,21 @@ impl Arm {
     /// Only the structural non-zeros are written: `jac` must arrive zeroed.
     #[inline]
     pub fn jacobian<R: Real>(
+        &self,
+        t: R,
+        y: &[R; DIM],
+        ph: &Phases<R>,
+        jac: &mut [R; DIM * DIM],
+    )
+    where
+        f64: Scalar<R>,
+    {
+        self.jacobian_inline(t, y, ph, jac)
+    }
+    /// [`Arm::jacobian`], always inlined: for a kernel that compiles it at its own
+    /// instruction set (`lanes::Isa::run`).
+    #[inline(always)]
+    pub fn jacobian_inline<R: Real>(
         &self,
         t: R,
         y: &[R; DIM],
@@ -1321,10 +1237,9 @@ impl Arm {
         let t54 = t7 * t34;
         let t55 = d.k12 * (p.hand_cm_from_proximal_m * (t50 - s8 * t47));
         let t56 = -t;
-        let se_activation = R::if_else(
-            ph[SE].active,
-            || ph[SE].base + ph[SE].amp * ((ph[SE].t0_s + t56) / ph[SE].tau_s).exp(),
-            || R::ZERO,
+        let se_activation = ::lanes::branch!(
+            ph[SE].active, ph[SE].base + ph[SE].amp * ((ph[SE].t0_s + t56) / ph[SE]
+            .tau_s).exp(), R::ZERO
         );
         let se_sec_stretch = y[CC_SE] - y[ANGLE_SHOULDER];
         let t57 = se_activation * d.se_k1sec;
@@ -1362,10 +1277,9 @@ impl Arm {
         let t79 = (-(t78 * d.se_k2pec)).exp();
         let se_pec_torque = d.se_k1pec * (-1.0 + t79) - p.se_pesl_nm_per_rad * t78;
         let se_torque = se_sec_torque + se_pec_torque;
-        let sf_activation = R::if_else(
-            ph[SF].active,
-            || ph[SF].base + ph[SF].amp * ((ph[SF].t0_s + t56) / ph[SF].tau_s).exp(),
-            || R::ZERO,
+        let sf_activation = ::lanes::branch!(
+            ph[SF].active, ph[SF].base + ph[SF].amp * ((ph[SF].t0_s + t56) / ph[SF]
+            .tau_s).exp(), R::ZERO
         );
         let sf_sec_stretch = y[ANGLE_SHOULDER] + y[CC_SF];
         let t80 = sf_activation * d.sf_k1sec;
@@ -1402,10 +1316,9 @@ impl Arm {
         let t101 = (t78 * d.sf_k2pec).exp();
         let sf_pec_torque = d.sf_k1pec * (-1.0 + t101) + p.sf_pesl_nm_per_rad * t78;
         let sf_torque = sf_sec_torque + sf_pec_torque;
-        let ee_activation = R::if_else(
-            ph[EE].active,
-            || ph[EE].base + ph[EE].amp * ((ph[EE].t0_s + t56) / ph[EE].tau_s).exp(),
-            || R::ZERO,
+        let ee_activation = ::lanes::branch!(
+            ph[EE].active, ph[EE].base + ph[EE].amp * ((ph[EE].t0_s + t56) / ph[EE]
+            .tau_s).exp(), R::ZERO
         );
         let ee_sec_stretch = y[CC_EE] - y[ANGLE_ELBOW];
         let t102 = ee_activation * d.ee_k1sec;
@@ -1444,10 +1357,9 @@ impl Arm {
         let t124 = (-(t123 * d.ee_k2pec)).exp();
         let ee_pec_torque = d.ee_k1pec * (-1.0 + t124) - p.ee_pesl_nm_per_rad * t123;
         let ee_torque = ee_sec_torque + ee_pec_torque;
-        let ef_activation = R::if_else(
-            ph[EF].active,
-            || ph[EF].base + ph[EF].amp * ((ph[EF].t0_s + t56) / ph[EF].tau_s).exp(),
-            || R::ZERO,
+        let ef_activation = ::lanes::branch!(
+            ph[EF].active, ph[EF].base + ph[EF].amp * ((ph[EF].t0_s + t56) / ph[EF]
+            .tau_s).exp(), R::ZERO
         );
         let ef_sec_stretch = y[ANGLE_ELBOW] + y[CC_EF];
         let t125 = ef_activation * d.ef_k1sec;
@@ -1485,10 +1397,9 @@ impl Arm {
         let t146 = (t123 * d.ef_k2pec).exp();
         let ef_pec_torque = d.ef_k1pec * (-1.0 + t146) + p.ef_pesl_nm_per_rad * t123;
         let ef_torque = ef_sec_torque + ef_pec_torque;
-        let wf_activation = R::if_else(
-            ph[WF].active,
-            || ph[WF].base + ph[WF].amp * ((ph[WF].t0_s + t56) / ph[WF].tau_s).exp(),
-            || R::ZERO,
+        let wf_activation = ::lanes::branch!(
+            ph[WF].active, ph[WF].base + ph[WF].amp * ((ph[WF].t0_s + t56) / ph[WF]
+            .tau_s).exp(), R::ZERO
         );
         let wf_sec_stretch = y[CC_WF] - y[ANGLE_WRIST];
         let t147 = wf_activation * d.wf_k1sec;
@@ -1527,10 +1438,9 @@ impl Arm {
         let t169 = (-(t168 * d.wf_k2pec)).exp();
         let wf_pec_torque = d.wf_k1pec * (-1.0 + t169) - p.wf_pesl_nm_per_rad * t168;
         let wf_torque = wf_sec_torque + wf_pec_torque;
-        let we_activation = R::if_else(
-            ph[WE].active,
-            || ph[WE].base + ph[WE].amp * ((ph[WE].t0_s + t56) / ph[WE].tau_s).exp(),
-            || R::ZERO,
+        let we_activation = ::lanes::branch!(
+            ph[WE].active, ph[WE].base + ph[WE].amp * ((ph[WE].t0_s + t56) / ph[WE]
+            .tau_s).exp(), R::ZERO
         );
         let we_sec_stretch = y[ANGLE_WRIST] + y[CC_WE];
         let t170 = we_activation * d.we_k1sec;
@@ -1599,8 +1509,8 @@ impl Arm {
         let shoulder_acceleration = t192 * t193 - t194 * elbow_acceleration
             - t195 * wrist_acceleration;
         let t201 = d.se_k2sec * t58;
-        let t202 = t57 * R::if_else(ph[SE].active, || -t201, || R::ZERO);
-        let t203 = t80 * R::if_else(ph[SF].active, || d.sf_k2sec * t81, || R::ZERO);
+        let t202 = t57 * ::lanes::branch!(ph[SE].active, - t201, R::ZERO);
+        let t203 = t80 * ::lanes::branch!(ph[SF].active, d.sf_k2sec * t81, R::ZERO);
         let t204 = R::select(ph[SF].active, t203, R::ZERO);
         let t205 = -(d.k12 * (p.forearm_length_m * t48));
         let t206 = d.k12 * (p.hand_cm_from_proximal_m * (t50 + s8 * (-t45 - t46)));
@@ -1623,8 +1533,8 @@ impl Arm {
         let t219 = t23 * t35;
         let t220 = -t16 - t15 + t216;
         let t221 = d.ee_k2sec * t103;
-        let t222 = t102 * R::if_else(ph[EE].active, || -t221, || R::ZERO);
-        let t223 = t125 * R::if_else(ph[EF].active, || d.ef_k2sec * t126, || R::ZERO);
+        let t222 = t102 * ::lanes::branch!(ph[EE].active, - t221, R::ZERO);
+        let t223 = t125 * ::lanes::branch!(ph[EF].active, d.ef_k2sec * t126, R::ZERO);
         let t224 = R::select(ph[EF].active, t223, R::ZERO);
         let t225 = -t219;
         let t226 = t19 * t35;
@@ -1654,8 +1564,8 @@ impl Arm {
         let t239 = t216 - t13;
         let t240 = t13 * t25;
         let t241 = d.wf_k2sec * t148;
-        let t242 = t147 * R::if_else(ph[WF].active, || -t241, || R::ZERO);
-        let t243 = t170 * R::if_else(ph[WE].active, || d.we_k2sec * t171, || R::ZERO);
+        let t242 = t147 * ::lanes::branch!(ph[WF].active, - t241, R::ZERO);
+        let t243 = t170 * ::lanes::branch!(ph[WE].active, d.we_k2sec * t171, R::ZERO);
         let t244 = R::select(ph[WE].active, t243, R::ZERO);
         let t245 = t22 + t228;
         let t246 = t228 + t21;
@@ -1718,18 +1628,9 @@ impl Arm {
         let t278 = t194 * t277;
         let t279 = t199 * (t198 * t278 - t195 * t277);
         let t280 = -(t197 * t278) - t198 * t279;
-        let t281 = R::if_else(
-            t63,
-            || R::ZERO,
-            || {
-                p.se_mmax_nm
-                    * (se_activation
-                        * (R::if_else(
-                            ph[SE].active,
-                            || -2.0 * (t61 * (t60 * d.k70)),
-                            || R::ZERO,
-                        ) + d.k71))
-            },
+        let t281 = ::lanes::branch!(
+            t63, R::ZERO, p.se_mmax_nm * (se_activation * (::lanes::branch!(ph[SE]
+            .active, - 2.0 * (t61 * (t60 * d.k70)), R::ZERO) + d.k71))
         );
         let t282 = p.se_mvsh * (p.se_mvvm_rad_s * (p.mver * (t281 / p.se_mmax_nm)));
         let t283 = R::select(t64, R::ZERO, t276);
@@ -1739,18 +1640,9 @@ impl Arm {
         let t287 = t194 * t204;
         let t288 = t199 * (t195 * t204 - t198 * t287);
         let t289 = t197 * t287 - t198 * t288;
-        let t290 = R::if_else(
-            t86,
-            || R::ZERO,
-            || {
-                p.sf_mmax_nm
-                    * (sf_activation
-                        * (R::if_else(
-                            ph[SF].active,
-                            || -2.0 * (t84 * (t83 * d.k72)),
-                            || R::ZERO,
-                        ) + d.k73))
-            },
+        let t290 = ::lanes::branch!(
+            t86, R::ZERO, p.sf_mmax_nm * (sf_activation * (::lanes::branch!(ph[SF]
+            .active, - 2.0 * (t84 * (t83 * d.k72)), R::ZERO) + d.k73))
         );
         let t291 = p.sf_mvsh * (p.sf_mvvm_rad_s * (p.mver * (t290 / p.sf_mmax_nm)));
         let t292 = p.mvshl * t291;
@@ -1760,18 +1652,9 @@ impl Arm {
         let t296 = R::select(ph[EE].active, t295, R::ZERO);
         let t297 = t199 * (t198 * t296);
         let t298 = t197 * t296 + t198 * t297;
-        let t299 = R::if_else(
-            t108,
-            || R::ZERO,
-            || {
-                p.ee_mmax_nm
-                    * (ee_activation
-                        * (R::if_else(
-                            ph[EE].active,
-                            || -2.0 * (t106 * (t105 * d.k74)),
-                            || R::ZERO,
-                        ) + d.k75))
-            },
+        let t299 = ::lanes::branch!(
+            t108, R::ZERO, p.ee_mmax_nm * (ee_activation * (::lanes::branch!(ph[EE]
+            .active, - 2.0 * (t106 * (t105 * d.k74)), R::ZERO) + d.k75))
         );
         let t300 = p.ee_mvsh * (p.ee_mvvm_rad_s * (p.mver * (t299 / p.ee_mmax_nm)));
         let t301 = R::select(t109, R::ZERO, t295);
@@ -1780,18 +1663,9 @@ impl Arm {
         let t304 = d.mvml_minus_1 * (d.ee_pole_shape * t299);
         let t305 = t199 * (t198 * t224);
         let t306 = -(t197 * t224) - t198 * t305;
-        let t307 = R::if_else(
-            t131,
-            || R::ZERO,
-            || {
-                p.ef_mmax_nm
-                    * (ef_activation
-                        * (R::if_else(
-                            ph[EF].active,
-                            || -2.0 * (t129 * (t128 * d.k76)),
-                            || R::ZERO,
-                        ) + d.k77))
-            },
+        let t307 = ::lanes::branch!(
+            t131, R::ZERO, p.ef_mmax_nm * (ef_activation * (::lanes::branch!(ph[EF]
+            .active, - 2.0 * (t129 * (t128 * d.k76)), R::ZERO) + d.k77))
         );
         let t308 = p.ef_mvsh * (p.ef_mvvm_rad_s * (p.mver * (t307 / p.ef_mmax_nm)));
         let t309 = p.mvshl * t308;
@@ -1800,18 +1674,9 @@ impl Arm {
         let t312 = t147 * R::select(ph[WF].active, t241, R::ZERO);
         let t313 = t199 * R::select(ph[WF].active, t312, R::ZERO);
         let t314 = t198 * t313;
-        let t315 = R::if_else(
-            t153,
-            || R::ZERO,
-            || {
-                p.wf_mmax_nm
-                    * (wf_activation
-                        * (R::if_else(
-                            ph[WF].active,
-                            || -2.0 * (t151 * (t150 * d.k78)),
-                            || R::ZERO,
-                        ) + d.k79))
-            },
+        let t315 = ::lanes::branch!(
+            t153, R::ZERO, p.wf_mmax_nm * (wf_activation * (::lanes::branch!(ph[WF]
+            .active, - 2.0 * (t151 * (t150 * d.k78)), R::ZERO) + d.k79))
         );
         let t316 = p.wf_mvsh * (p.wf_mvvm_rad_s * (p.mver * (t315 / p.wf_mmax_nm)));
         let t317 = R::select(t154, R::ZERO, t312);
@@ -1820,18 +1685,9 @@ impl Arm {
         let t320 = d.mvml_minus_1 * (d.wf_pole_shape * t315);
         let t321 = t199 * t244;
         let t322 = t198 * t321;
-        let t323 = R::if_else(
-            t176,
-            || R::ZERO,
-            || {
-                p.we_mmax_nm
-                    * (we_activation
-                        * (R::if_else(
-                            ph[WE].active,
-                            || -2.0 * (t174 * (t173 * d.k80)),
-                            || R::ZERO,
-                        ) + d.k81))
-            },
+        let t323 = ::lanes::branch!(
+            t176, R::ZERO, p.we_mmax_nm * (we_activation * (::lanes::branch!(ph[WE]
+            .active, - 2.0 * (t174 * (t173 * d.k80)), R::ZERO) + d.k81))
         );
         let t324 = p.we_mvsh * (p.we_mvvm_rad_s * (p.mver * (t323 / p.we_mmax_nm)));
         let t325 = p.mvshl * t324;
@@ -1841,91 +1697,43 @@ impl Arm {
             - t195 * t212;
         jac[JAC_VELOCITY_ELBOW_BY_ANGLE_SHOULDER] = t213;
         jac[JAC_VELOCITY_WRIST_BY_ANGLE_SHOULDER] = t212;
-        jac[JAC_CC_SE_BY_ANGLE_SHOULDER] = R::if_else(
-            ph[SE].active,
-            || R::if_else(
-                t77,
-                || -(se_bh * t214) / t67 - t68 * (t214 / t67),
-                || R::if_else(
-                    t76,
-                    || -(t69 * (t202 / t71 - t72 * (-t202 / t71))),
-                    || -(t69 * (t202 / t74)),
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_SE_BY_ANGLE_SHOULDER] = ::lanes::branch!(
+            ph[SE].active, ::lanes::branch!(t77, - (se_bh * t214) / t67 - t68 * (t214 /
+            t67), ::lanes::branch!(t76, - (t69 * (t202 / t71 - t72 * (- t202 / t71))), -
+            (t69 * (t202 / t74)))), R::ZERO
         );
-        jac[JAC_CC_SF_BY_ANGLE_SHOULDER] = R::if_else(
-            ph[SF].active,
-            || R::if_else(
-                t100,
-                || -(sf_bh * t215) / t90 - t91 * (t215 / t90),
-                || R::if_else(
-                    t99,
-                    || -(t92 * (t203 / t94 - t95 * (-t203 / t94))),
-                    || -(t92 * (t203 / t97)),
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_SF_BY_ANGLE_SHOULDER] = ::lanes::branch!(
+            ph[SF].active, ::lanes::branch!(t100, - (sf_bh * t215) / t90 - t91 * (t215 /
+            t90), ::lanes::branch!(t99, - (t92 * (t203 / t94 - t95 * (- t203 / t94))), -
+            (t92 * (t203 / t97)))), R::ZERO
         );
         jac[JAC_VELOCITY_SHOULDER_BY_ANGLE_ELBOW] = t193 * t231 - t194 * t234
             - t195 * t233;
         jac[JAC_VELOCITY_ELBOW_BY_ANGLE_ELBOW] = t234;
         jac[JAC_VELOCITY_WRIST_BY_ANGLE_ELBOW] = t233;
-        jac[JAC_CC_EE_BY_ANGLE_ELBOW] = R::if_else(
-            ph[EE].active,
-            || R::if_else(
-                t122,
-                || -(ee_bh * t235) / t112 - t113 * (t235 / t112),
-                || R::if_else(
-                    t121,
-                    || -(t114 * (t222 / t116 - t117 * (-t222 / t116))),
-                    || -(t114 * (t222 / t119)),
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_EE_BY_ANGLE_ELBOW] = ::lanes::branch!(
+            ph[EE].active, ::lanes::branch!(t122, - (ee_bh * t235) / t112 - t113 * (t235
+            / t112), ::lanes::branch!(t121, - (t114 * (t222 / t116 - t117 * (- t222 /
+            t116))), - (t114 * (t222 / t119)))), R::ZERO
         );
-        jac[JAC_CC_EF_BY_ANGLE_ELBOW] = R::if_else(
-            ph[EF].active,
-            || R::if_else(
-                t145,
-                || -(ef_bh * t236) / t135 - t136 * (t236 / t135),
-                || R::if_else(
-                    t144,
-                    || -(t137 * (t223 / t139 - t140 * (-t223 / t139))),
-                    || -(t137 * (t223 / t142)),
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_EF_BY_ANGLE_ELBOW] = ::lanes::branch!(
+            ph[EF].active, ::lanes::branch!(t145, - (ef_bh * t236) / t135 - t136 * (t236
+            / t135), ::lanes::branch!(t144, - (t137 * (t223 / t139 - t140 * (- t223 /
+            t139))), - (t137 * (t223 / t142)))), R::ZERO
         );
         jac[JAC_VELOCITY_SHOULDER_BY_ANGLE_WRIST] = t193 * t247 - t194 * t251
             - t195 * t250;
         jac[JAC_VELOCITY_ELBOW_BY_ANGLE_WRIST] = t251;
         jac[JAC_VELOCITY_WRIST_BY_ANGLE_WRIST] = t250;
-        jac[JAC_CC_WF_BY_ANGLE_WRIST] = R::if_else(
-            ph[WF].active,
-            || R::if_else(
-                t167,
-                || -(wf_bh * t252) / t157 - t158 * (t252 / t157),
-                || R::if_else(
-                    t166,
-                    || -(t159 * (t242 / t161 - t162 * (-t242 / t161))),
-                    || -(t159 * (t242 / t164)),
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_WF_BY_ANGLE_WRIST] = ::lanes::branch!(
+            ph[WF].active, ::lanes::branch!(t167, - (wf_bh * t252) / t157 - t158 * (t252
+            / t157), ::lanes::branch!(t166, - (t159 * (t242 / t161 - t162 * (- t242 /
+            t161))), - (t159 * (t242 / t164)))), R::ZERO
         );
-        jac[JAC_CC_WE_BY_ANGLE_WRIST] = R::if_else(
-            ph[WE].active,
-            || R::if_else(
-                t190,
-                || -(we_bh * t253) / t180 - t181 * (t253 / t180),
-                || R::if_else(
-                    t189,
-                    || -(t182 * (t243 / t184 - t185 * (-t243 / t184))),
-                    || -(t182 * (t243 / t187)),
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_WE_BY_ANGLE_WRIST] = ::lanes::branch!(
+            ph[WE].active, ::lanes::branch!(t190, - (we_bh * t253) / t180 - t181 * (t253
+            / t180), ::lanes::branch!(t189, - (t182 * (t243 / t184 - t185 * (- t243 /
+            t184))), - (t182 * (t243 / t187)))), R::ZERO
         );
         jac[JAC_ANGLE_SHOULDER_BY_VELOCITY_SHOULDER] = R::ONE;
         jac[JAC_VELOCITY_SHOULDER_BY_VELOCITY_SHOULDER] = t193 * t254 - t194 * t263
@@ -1963,163 +1771,88 @@ impl Arm {
         jac[JAC_VELOCITY_SHOULDER_BY_CC_SE] = t193 * t277 - t194 * t280 - t195 * t279;
         jac[JAC_VELOCITY_ELBOW_BY_CC_SE] = t280;
         jac[JAC_VELOCITY_WRIST_BY_CC_SE] = t279;
-        jac[JAC_CC_SE_BY_CC_SE] = R::if_else(
-            ph[SE].active,
-            || R::if_else(
-                t77,
-                || {
-                    (t66 * t282 + se_bh * (t281 - t283)) / t67
-                        - t68 * ((t283 + p.se_mvsh * t281) / t67)
-                },
-                || R::if_else(
-                    t76,
-                    || -(t72 * t284 + t69 * (t285 / t71 - t72 * ((t286 - t285) / t71))),
-                    || {
-                        -((d.pole_continuation_0 + t75) * t284
-                            + t69
-                                * ((t285 - p.lengthening_pole_fraction * t286) / t74
-                                    - t75 * (d.pole_continuation_1 * t286 / t74)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_SE_BY_CC_SE] = ::lanes::branch!(
+            ph[SE].active, ::lanes::branch!(t77, (t66 * t282 + se_bh * (t281 - t283)) /
+            t67 - t68 * ((t283 + p.se_mvsh * t281) / t67), ::lanes::branch!(t76, - (t72 *
+            t284 + t69 * (t285 / t71 - t72 * ((t286 - t285) / t71))), - ((d
+            .pole_continuation_0 + t75) * t284 + t69 * ((t285 - p
+            .lengthening_pole_fraction * t286) / t74 - t75 * (d.pole_continuation_1 *
+            t286 / t74))))), R::ZERO
         );
         jac[JAC_VELOCITY_SHOULDER_BY_CC_SF] = -(t193 * t204) - t194 * t289 - t195 * t288;
         jac[JAC_VELOCITY_ELBOW_BY_CC_SF] = t289;
         jac[JAC_VELOCITY_WRIST_BY_CC_SF] = t288;
-        jac[JAC_CC_SF_BY_CC_SF] = R::if_else(
-            ph[SF].active,
-            || R::if_else(
-                t100,
-                || {
-                    (t89 * t291 + sf_bh * (t290 - t215)) / t90
-                        - t91 * ((t215 + p.sf_mvsh * t290) / t90)
-                },
-                || R::if_else(
-                    t99,
-                    || -(t95 * t292 + t92 * (t293 / t94 - t95 * ((t294 - t293) / t94))),
-                    || {
-                        -((d.pole_continuation_0 + t98) * t292
-                            + t92
-                                * ((t293 - p.lengthening_pole_fraction * t294) / t97
-                                    - t98 * (d.pole_continuation_1 * t294 / t97)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_SF_BY_CC_SF] = ::lanes::branch!(
+            ph[SF].active, ::lanes::branch!(t100, (t89 * t291 + sf_bh * (t290 - t215)) /
+            t90 - t91 * ((t215 + p.sf_mvsh * t290) / t90), ::lanes::branch!(t99, - (t95 *
+            t292 + t92 * (t293 / t94 - t95 * ((t294 - t293) / t94))), - ((d
+            .pole_continuation_0 + t98) * t292 + t92 * ((t293 - p
+            .lengthening_pole_fraction * t294) / t97 - t98 * (d.pole_continuation_1 *
+            t294 / t97))))), R::ZERO
         );
         jac[JAC_VELOCITY_SHOULDER_BY_CC_EE] = t195 * t297 - t194 * t298;
         jac[JAC_VELOCITY_ELBOW_BY_CC_EE] = t298;
         jac[JAC_VELOCITY_WRIST_BY_CC_EE] = -t297;
-        jac[JAC_CC_EE_BY_CC_EE] = R::if_else(
-            ph[EE].active,
-            || R::if_else(
-                t122,
-                || {
-                    (t111 * t300 + ee_bh * (t299 - t301)) / t112
-                        - t113 * ((t301 + p.ee_mvsh * t299) / t112)
-                },
-                || R::if_else(
-                    t121,
-                    || {
-                        -(t117 * t302
-                            + t114 * (t303 / t116 - t117 * ((t304 - t303) / t116)))
-                    },
-                    || {
-                        -((d.pole_continuation_0 + t120) * t302
-                            + t114
-                                * ((t303 - p.lengthening_pole_fraction * t304) / t119
-                                    - t120 * (d.pole_continuation_1 * t304 / t119)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_EE_BY_CC_EE] = ::lanes::branch!(
+            ph[EE].active, ::lanes::branch!(t122, (t111 * t300 + ee_bh * (t299 - t301)) /
+            t112 - t113 * ((t301 + p.ee_mvsh * t299) / t112), ::lanes::branch!(t121, -
+            (t117 * t302 + t114 * (t303 / t116 - t117 * ((t304 - t303) / t116))), - ((d
+            .pole_continuation_0 + t120) * t302 + t114 * ((t303 - p
+            .lengthening_pole_fraction * t304) / t119 - t120 * (d.pole_continuation_1 *
+            t304 / t119))))), R::ZERO
         );
         jac[JAC_VELOCITY_SHOULDER_BY_CC_EF] = -(t194 * t306) - t195 * t305;
         jac[JAC_VELOCITY_ELBOW_BY_CC_EF] = t306;
         jac[JAC_VELOCITY_WRIST_BY_CC_EF] = t305;
-        jac[JAC_CC_EF_BY_CC_EF] = R::if_else(
-            ph[EF].active,
-            || R::if_else(
-                t145,
-                || {
-                    (t134 * t308 + ef_bh * (t307 - t236)) / t135
-                        - t136 * ((t236 + p.ef_mvsh * t307) / t135)
-                },
-                || R::if_else(
-                    t144,
-                    || {
-                        -(t140 * t309
-                            + t137 * (t310 / t139 - t140 * ((t311 - t310) / t139)))
-                    },
-                    || {
-                        -((d.pole_continuation_0 + t143) * t309
-                            + t137
-                                * ((t310 - p.lengthening_pole_fraction * t311) / t142
-                                    - t143 * (d.pole_continuation_1 * t311 / t142)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_EF_BY_CC_EF] = ::lanes::branch!(
+            ph[EF].active, ::lanes::branch!(t145, (t134 * t308 + ef_bh * (t307 - t236)) /
+            t135 - t136 * ((t236 + p.ef_mvsh * t307) / t135), ::lanes::branch!(t144, -
+            (t140 * t309 + t137 * (t310 / t139 - t140 * ((t311 - t310) / t139))), - ((d
+            .pole_continuation_0 + t143) * t309 + t137 * ((t310 - p
+            .lengthening_pole_fraction * t311) / t142 - t143 * (d.pole_continuation_1 *
+            t311 / t142))))), R::ZERO
         );
         jac[JAC_VELOCITY_SHOULDER_BY_CC_WF] = t194 * t314 - t195 * t313;
         jac[JAC_VELOCITY_ELBOW_BY_CC_WF] = -t314;
         jac[JAC_VELOCITY_WRIST_BY_CC_WF] = t313;
-        jac[JAC_CC_WF_BY_CC_WF] = R::if_else(
-            ph[WF].active,
-            || R::if_else(
-                t167,
-                || {
-                    (t156 * t316 + wf_bh * (t315 - t317)) / t157
-                        - t158 * ((t317 + p.wf_mvsh * t315) / t157)
-                },
-                || R::if_else(
-                    t166,
-                    || {
-                        -(t162 * t318
-                            + t159 * (t319 / t161 - t162 * ((t320 - t319) / t161)))
-                    },
-                    || {
-                        -((d.pole_continuation_0 + t165) * t318
-                            + t159
-                                * ((t319 - p.lengthening_pole_fraction * t320) / t164
-                                    - t165 * (d.pole_continuation_1 * t320 / t164)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_WF_BY_CC_WF] = ::lanes::branch!(
+            ph[WF].active, ::lanes::branch!(t167, (t156 * t316 + wf_bh * (t315 - t317)) /
+            t157 - t158 * ((t317 + p.wf_mvsh * t315) / t157), ::lanes::branch!(t166, -
+            (t162 * t318 + t159 * (t319 / t161 - t162 * ((t320 - t319) / t161))), - ((d
+            .pole_continuation_0 + t165) * t318 + t159 * ((t319 - p
+            .lengthening_pole_fraction * t320) / t164 - t165 * (d.pole_continuation_1 *
+            t320 / t164))))), R::ZERO
         );
         jac[JAC_VELOCITY_SHOULDER_BY_CC_WE] = t195 * t321 - t194 * t322;
         jac[JAC_VELOCITY_ELBOW_BY_CC_WE] = t322;
         jac[JAC_VELOCITY_WRIST_BY_CC_WE] = -t321;
-        jac[JAC_CC_WE_BY_CC_WE] = R::if_else(
-            ph[WE].active,
-            || R::if_else(
-                t190,
-                || {
-                    (t179 * t324 + we_bh * (t323 - t253)) / t180
-                        - t181 * ((t253 + p.we_mvsh * t323) / t180)
-                },
-                || R::if_else(
-                    t189,
-                    || {
-                        -(t185 * t325
-                            + t182 * (t326 / t184 - t185 * ((t327 - t326) / t184)))
-                    },
-                    || {
-                        -((d.pole_continuation_0 + t188) * t325
-                            + t182
-                                * ((t326 - p.lengthening_pole_fraction * t327) / t187
-                                    - t188 * (d.pole_continuation_1 * t327 / t187)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_WE_BY_CC_WE] = ::lanes::branch!(
+            ph[WE].active, ::lanes::branch!(t190, (t179 * t324 + we_bh * (t323 - t253)) /
+            t180 - t181 * ((t253 + p.we_mvsh * t323) / t180), ::lanes::branch!(t189, -
+            (t185 * t325 + t182 * (t326 / t184 - t185 * ((t327 - t326) / t184))), - ((d
+            .pole_continuation_0 + t188) * t325 + t182 * ((t326 - p
+            .lengthening_pole_fraction * t327) / t187 - t188 * (d.pole_continuation_1 *
+            t327 / t187))))), R::ZERO
         );
     }
     /// ∂f/∂t. Only the non-zeros are written: `dfdt` must arrive zeroed.
     #[inline]
     pub fn time_derivative<R: Real>(
+        &self,
+        t: R,
+        y: &[R; DIM],
+        ph: &Phases<R>,
+        dfdt: &mut [R; DIM],
+    )
+    where
+        f64: Scalar<R>,
+    {
+        self.time_derivative_inline(t, y, ph, dfdt)
+    }
+    /// [`Arm::time_derivative`], always inlined: for a kernel that compiles it at its own
+    /// instruction set (`lanes::Isa::run`).
+    #[inline(always)]
+    pub fn time_derivative_inline<R: Real>(
         &self,
         t: R,
         y: &[R; DIM],
@@ -2144,24 +1877,18 @@ impl Arm {
         let mass_02 = mass_12 + t7;
         let t8 = -t;
         let t9 = ((ph[SE].t0_s + t8) / ph[SE].tau_s).exp();
-        let se_activation = R::if_else(
-            ph[SE].active,
-            || ph[SE].base + ph[SE].amp * t9,
-            || R::ZERO,
+        let se_activation = ::lanes::branch!(
+            ph[SE].active, ph[SE].base + ph[SE].amp * t9, R::ZERO
         );
         let se_sec_stretch = y[CC_SE] - y[ANGLE_SHOULDER];
         let t10 = -1.0
-            + R::if_else(
-                ph[SE].active,
-                || (se_sec_stretch * d.se_k2sec).exp(),
-                || R::ONE,
+            + ::lanes::branch!(
+                ph[SE].active, (se_sec_stretch * d.se_k2sec).exp(), R::ONE
             );
         let se_sec_torque_active = se_activation * d.se_k1sec * t10;
         let t11 = p.shoulder_flexion_sign * (y[CC_SE] + d.k18) + d.k19;
-        let t12 = R::if_else(
-            ph[SE].active,
-            || (-(t11 / p.se_mxsh_rad).powi(2)).exp(),
-            || R::ZERO,
+        let t12 = ::lanes::branch!(
+            ph[SE].active, (- (t11 / p.se_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.se_mxsl_per_rad * t11;
         let t13 = p.se_mmax_nm * (se_activation * t12);
         let t14 = t13.lt(R::splat(d.se_mh_floor));
@@ -2183,24 +1910,18 @@ impl Arm {
         let t24 = se_lengthening_pole * d.pole_continuation_1;
         let t25 = (t20 - t23) / t24;
         let t26 = ((ph[SF].t0_s + t8) / ph[SF].tau_s).exp();
-        let sf_activation = R::if_else(
-            ph[SF].active,
-            || ph[SF].base + ph[SF].amp * t26,
-            || R::ZERO,
+        let sf_activation = ::lanes::branch!(
+            ph[SF].active, ph[SF].base + ph[SF].amp * t26, R::ZERO
         );
         let sf_sec_stretch = y[ANGLE_SHOULDER] + y[CC_SF];
         let t27 = -1.0
-            + R::if_else(
-                ph[SF].active,
-                || (sf_sec_stretch * d.sf_k2sec).exp(),
-                || R::ONE,
+            + ::lanes::branch!(
+                ph[SF].active, (sf_sec_stretch * d.sf_k2sec).exp(), R::ONE
             );
         let sf_sec_torque_active = sf_activation * d.sf_k1sec * t27;
         let t28 = p.shoulder_flexion_sign * (d.k18 - y[CC_SF]) + d.k29;
-        let t29 = R::if_else(
-            ph[SF].active,
-            || (-(t28 / p.sf_mxsh_rad).powi(2)).exp(),
-            || R::ZERO,
+        let t29 = ::lanes::branch!(
+            ph[SF].active, (- (t28 / p.sf_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.sf_mxsl_per_rad * t28;
         let t30 = p.sf_mmax_nm * (sf_activation * t29);
         let t31 = t30.lt(R::splat(d.sf_mh_floor));
@@ -2222,24 +1943,18 @@ impl Arm {
         let t41 = d.pole_continuation_1 * sf_lengthening_pole;
         let t42 = (t37 - t40) / t41;
         let t43 = ((ph[EE].t0_s + t8) / ph[EE].tau_s).exp();
-        let ee_activation = R::if_else(
-            ph[EE].active,
-            || ph[EE].base + ph[EE].amp * t43,
-            || R::ZERO,
+        let ee_activation = ::lanes::branch!(
+            ph[EE].active, ph[EE].base + ph[EE].amp * t43, R::ZERO
         );
         let ee_sec_stretch = y[CC_EE] - y[ANGLE_ELBOW];
         let t44 = -1.0
-            + R::if_else(
-                ph[EE].active,
-                || (ee_sec_stretch * d.ee_k2sec).exp(),
-                || R::ONE,
+            + ::lanes::branch!(
+                ph[EE].active, (ee_sec_stretch * d.ee_k2sec).exp(), R::ONE
             );
         let ee_sec_torque_active = ee_activation * d.ee_k1sec * t44;
         let t45 = p.elbow_flexion_sign * (y[CC_EE] + d.k36) + d.k37;
-        let t46 = R::if_else(
-            ph[EE].active,
-            || (-(t45 / p.ee_mxsh_rad).powi(2)).exp(),
-            || R::ZERO,
+        let t46 = ::lanes::branch!(
+            ph[EE].active, (- (t45 / p.ee_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.ee_mxsl_per_rad * t45;
         let t47 = p.ee_mmax_nm * (ee_activation * t46);
         let t48 = t47.lt(R::splat(d.ee_mh_floor));
@@ -2261,24 +1976,18 @@ impl Arm {
         let t58 = d.pole_continuation_1 * ee_lengthening_pole;
         let t59 = (t54 - t57) / t58;
         let t60 = ((ph[EF].t0_s + t8) / ph[EF].tau_s).exp();
-        let ef_activation = R::if_else(
-            ph[EF].active,
-            || ph[EF].base + ph[EF].amp * t60,
-            || R::ZERO,
+        let ef_activation = ::lanes::branch!(
+            ph[EF].active, ph[EF].base + ph[EF].amp * t60, R::ZERO
         );
         let ef_sec_stretch = y[ANGLE_ELBOW] + y[CC_EF];
         let t61 = -1.0
-            + R::if_else(
-                ph[EF].active,
-                || (ef_sec_stretch * d.ef_k2sec).exp(),
-                || R::ONE,
+            + ::lanes::branch!(
+                ph[EF].active, (ef_sec_stretch * d.ef_k2sec).exp(), R::ONE
             );
         let ef_sec_torque_active = ef_activation * d.ef_k1sec * t61;
         let t62 = p.elbow_flexion_sign * (d.k36 - y[CC_EF]) + d.k44;
-        let t63 = R::if_else(
-            ph[EF].active,
-            || (-(t62 / p.ef_mxsh_rad).powi(2)).exp(),
-            || R::ZERO,
+        let t63 = ::lanes::branch!(
+            ph[EF].active, (- (t62 / p.ef_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.ef_mxsl_per_rad * t62;
         let t64 = p.ef_mmax_nm * (ef_activation * t63);
         let t65 = t64.lt(R::splat(d.ef_mh_floor));
@@ -2300,24 +2009,18 @@ impl Arm {
         let t75 = d.pole_continuation_1 * ef_lengthening_pole;
         let t76 = (t71 - t74) / t75;
         let t77 = ((ph[WF].t0_s + t8) / ph[WF].tau_s).exp();
-        let wf_activation = R::if_else(
-            ph[WF].active,
-            || ph[WF].base + ph[WF].amp * t77,
-            || R::ZERO,
+        let wf_activation = ::lanes::branch!(
+            ph[WF].active, ph[WF].base + ph[WF].amp * t77, R::ZERO
         );
         let wf_sec_stretch = y[CC_WF] - y[ANGLE_WRIST];
         let t78 = -1.0
-            + R::if_else(
-                ph[WF].active,
-                || (wf_sec_stretch * d.wf_k2sec).exp(),
-                || R::ONE,
+            + ::lanes::branch!(
+                ph[WF].active, (wf_sec_stretch * d.wf_k2sec).exp(), R::ONE
             );
         let wf_sec_torque_active = wf_activation * d.wf_k1sec * t78;
         let t79 = p.wrist_flexion_sign * (y[CC_WF] + d.k51) + d.k52;
-        let t80 = R::if_else(
-            ph[WF].active,
-            || (-(t79 / p.wf_mxsh_rad).powi(2)).exp(),
-            || R::ZERO,
+        let t80 = ::lanes::branch!(
+            ph[WF].active, (- (t79 / p.wf_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.wf_mxsl_per_rad * t79;
         let t81 = p.wf_mmax_nm * (wf_activation * t80);
         let t82 = t81.lt(R::splat(d.wf_mh_floor));
@@ -2339,24 +2042,18 @@ impl Arm {
         let t92 = d.pole_continuation_1 * wf_lengthening_pole;
         let t93 = (t88 - t91) / t92;
         let t94 = ((ph[WE].t0_s + t8) / ph[WE].tau_s).exp();
-        let we_activation = R::if_else(
-            ph[WE].active,
-            || ph[WE].base + ph[WE].amp * t94,
-            || R::ZERO,
+        let we_activation = ::lanes::branch!(
+            ph[WE].active, ph[WE].base + ph[WE].amp * t94, R::ZERO
         );
         let we_sec_stretch = y[ANGLE_WRIST] + y[CC_WE];
         let t95 = -1.0
-            + R::if_else(
-                ph[WE].active,
-                || (we_sec_stretch * d.we_k2sec).exp(),
-                || R::ONE,
+            + ::lanes::branch!(
+                ph[WE].active, (we_sec_stretch * d.we_k2sec).exp(), R::ONE
             );
         let we_sec_torque_active = we_activation * d.we_k1sec * t95;
         let t96 = p.wrist_flexion_sign * (d.k51 - y[CC_WE]) + d.k59;
-        let t97 = R::if_else(
-            ph[WE].active,
-            || (-(t96 / p.we_mxsh_rad).powi(2)).exp(),
-            || R::ZERO,
+        let t97 = ::lanes::branch!(
+            ph[WE].active, (- (t96 / p.we_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.we_mxsl_per_rad * t96;
         let t98 = p.we_mmax_nm * (we_activation * t97);
         let t99 = t98.lt(R::splat(d.we_mh_floor));
@@ -2383,42 +2080,30 @@ impl Arm {
         let t114 = mass_11 - mass_00 * t112.powi(2);
         let t115 = 1.0 / t114;
         let t116 = t115 * (mass_12 - mass_00 * (t112 * t113));
-        let t117 = R::if_else(
-            ph[SE].active,
-            || ph[SE].amp * (t9 * (-1.0 / ph[SE].tau_s)),
-            || R::ZERO,
+        let t117 = ::lanes::branch!(
+            ph[SE].active, ph[SE].amp * (t9 * (- 1.0 / ph[SE].tau_s)), R::ZERO
         );
         let t118 = t10 * (d.se_k1sec * t117);
-        let t119 = R::if_else(
-            ph[SF].active,
-            || ph[SF].amp * (t26 * (-1.0 / ph[SF].tau_s)),
-            || R::ZERO,
+        let t119 = ::lanes::branch!(
+            ph[SF].active, ph[SF].amp * (t26 * (- 1.0 / ph[SF].tau_s)), R::ZERO
         );
         let t120 = t27 * (d.sf_k1sec * t119);
         let t121 = R::select(ph[SE].active, t118, R::ZERO)
             - R::select(ph[SF].active, t120, R::ZERO);
-        let t122 = R::if_else(
-            ph[EE].active,
-            || ph[EE].amp * (t43 * (-1.0 / ph[EE].tau_s)),
-            || R::ZERO,
+        let t122 = ::lanes::branch!(
+            ph[EE].active, ph[EE].amp * (t43 * (- 1.0 / ph[EE].tau_s)), R::ZERO
         );
         let t123 = t44 * (d.ee_k1sec * t122);
-        let t124 = R::if_else(
-            ph[EF].active,
-            || ph[EF].amp * (t60 * (-1.0 / ph[EF].tau_s)),
-            || R::ZERO,
+        let t124 = ::lanes::branch!(
+            ph[EF].active, ph[EF].amp * (t60 * (- 1.0 / ph[EF].tau_s)), R::ZERO
         );
         let t125 = t61 * (d.ef_k1sec * t124);
-        let t126 = R::if_else(
-            ph[WF].active,
-            || ph[WF].amp * (t77 * (-1.0 / ph[WF].tau_s)),
-            || R::ZERO,
+        let t126 = ::lanes::branch!(
+            ph[WF].active, ph[WF].amp * (t77 * (- 1.0 / ph[WF].tau_s)), R::ZERO
         );
         let t127 = t78 * (d.wf_k1sec * t126);
-        let t128 = R::if_else(
-            ph[WE].active,
-            || ph[WE].amp * (t94 * (-1.0 / ph[WE].tau_s)),
-            || R::ZERO,
+        let t128 = ::lanes::branch!(
+            ph[WE].active, ph[WE].amp * (t94 * (- 1.0 / ph[WE].tau_s)), R::ZERO
         );
         let t129 = t95 * (d.we_k1sec * t128);
         let t130 = R::select(ph[EE].active, t123, R::ZERO)
@@ -2427,37 +2112,37 @@ impl Arm {
             * (R::select(ph[WF].active, t127, R::ZERO)
                 - R::select(ph[WE].active, t129, R::ZERO) - t113 * t121 - t116 * t130);
         let t132 = t115 * t130 - t116 * t131;
-        let t133 = R::if_else(t14, || R::ZERO, || p.se_mmax_nm * (t12 * t117));
+        let t133 = ::lanes::branch!(t14, R::ZERO, p.se_mmax_nm * (t12 * t117));
         let t134 = p.se_mvsh * (p.se_mvvm_rad_s * (p.mver * (t133 / p.se_mmax_nm)));
         let t135 = R::select(t15, R::ZERO, t118);
         let t136 = p.mvshl * t134;
         let t137 = t118 - t133;
         let t138 = d.mvml_minus_1 * (d.se_pole_shape * t133);
-        let t139 = R::if_else(t31, || R::ZERO, || p.sf_mmax_nm * (t29 * t119));
+        let t139 = ::lanes::branch!(t31, R::ZERO, p.sf_mmax_nm * (t29 * t119));
         let t140 = p.sf_mvsh * (p.sf_mvvm_rad_s * (p.mver * (t139 / p.sf_mmax_nm)));
         let t141 = R::select(t32, R::ZERO, t120);
         let t142 = p.mvshl * t140;
         let t143 = t120 - t139;
         let t144 = d.mvml_minus_1 * (d.sf_pole_shape * t139);
-        let t145 = R::if_else(t48, || R::ZERO, || p.ee_mmax_nm * (t46 * t122));
+        let t145 = ::lanes::branch!(t48, R::ZERO, p.ee_mmax_nm * (t46 * t122));
         let t146 = p.ee_mvsh * (p.ee_mvvm_rad_s * (p.mver * (t145 / p.ee_mmax_nm)));
         let t147 = R::select(t49, R::ZERO, t123);
         let t148 = p.mvshl * t146;
         let t149 = t123 - t145;
         let t150 = d.mvml_minus_1 * (d.ee_pole_shape * t145);
-        let t151 = R::if_else(t65, || R::ZERO, || p.ef_mmax_nm * (t63 * t124));
+        let t151 = ::lanes::branch!(t65, R::ZERO, p.ef_mmax_nm * (t63 * t124));
         let t152 = p.ef_mvsh * (p.ef_mvvm_rad_s * (p.mver * (t151 / p.ef_mmax_nm)));
         let t153 = R::select(t66, R::ZERO, t125);
         let t154 = p.mvshl * t152;
         let t155 = t125 - t151;
         let t156 = d.mvml_minus_1 * (d.ef_pole_shape * t151);
-        let t157 = R::if_else(t82, || R::ZERO, || p.wf_mmax_nm * (t80 * t126));
+        let t157 = ::lanes::branch!(t82, R::ZERO, p.wf_mmax_nm * (t80 * t126));
         let t158 = p.wf_mvsh * (p.wf_mvvm_rad_s * (p.mver * (t157 / p.wf_mmax_nm)));
         let t159 = R::select(t83, R::ZERO, t127);
         let t160 = p.mvshl * t158;
         let t161 = t127 - t157;
         let t162 = d.mvml_minus_1 * (d.wf_pole_shape * t157);
-        let t163 = R::if_else(t99, || R::ZERO, || p.we_mmax_nm * (t97 * t128));
+        let t163 = ::lanes::branch!(t99, R::ZERO, p.we_mmax_nm * (t97 * t128));
         let t164 = p.we_mvsh * (p.we_mvvm_rad_s * (p.mver * (t163 / p.we_mmax_nm)));
         let t165 = R::select(t100, R::ZERO, t129);
         let t166 = p.mvshl * t164;
@@ -2466,134 +2151,54 @@ impl Arm {
         dfdt[VELOCITY_SHOULDER] = t111 * t121 - t112 * t132 - t113 * t131;
         dfdt[VELOCITY_ELBOW] = t132;
         dfdt[VELOCITY_WRIST] = t131;
-        dfdt[CC_SE] = R::if_else(
-            ph[SE].active,
-            || R::if_else(
-                se_sec_torque_active.lt(se_isometric_torque),
-                || {
-                    (t17 * t134 + se_bh * (t133 - t135)) / t18
-                        - se_bh * t17 / t18 * ((t135 + p.se_mvsh * t133) / t18)
-                },
-                || R::if_else(
-                    t20.lt(t23),
-                    || -(t22 * t136 + t19 * (t137 / t21 - t22 * ((t138 - t137) / t21))),
-                    || {
-                        -((d.pole_continuation_0 + t25) * t136
-                            + t19
-                                * ((t137 - p.lengthening_pole_fraction * t138) / t24
-                                    - t25 * (d.pole_continuation_1 * t138 / t24)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        dfdt[CC_SE] = ::lanes::branch!(
+            ph[SE].active, ::lanes::branch!(se_sec_torque_active.lt(se_isometric_torque),
+            (t17 * t134 + se_bh * (t133 - t135)) / t18 - se_bh * t17 / t18 * ((t135 + p
+            .se_mvsh * t133) / t18), ::lanes::branch!(t20.lt(t23), - (t22 * t136 + t19 *
+            (t137 / t21 - t22 * ((t138 - t137) / t21))), - ((d.pole_continuation_0 + t25)
+            * t136 + t19 * ((t137 - p.lengthening_pole_fraction * t138) / t24 - t25 * (d
+            .pole_continuation_1 * t138 / t24))))), R::ZERO
         );
-        dfdt[CC_SF] = R::if_else(
-            ph[SF].active,
-            || R::if_else(
-                sf_sec_torque_active.lt(sf_isometric_torque),
-                || {
-                    (t34 * t140 + sf_bh * (t139 - t141)) / t35
-                        - sf_bh * t34 / t35 * ((t141 + p.sf_mvsh * t139) / t35)
-                },
-                || R::if_else(
-                    t37.lt(t40),
-                    || -(t39 * t142 + t36 * (t143 / t38 - t39 * ((t144 - t143) / t38))),
-                    || {
-                        -((d.pole_continuation_0 + t42) * t142
-                            + t36
-                                * ((t143 - p.lengthening_pole_fraction * t144) / t41
-                                    - t42 * (d.pole_continuation_1 * t144 / t41)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        dfdt[CC_SF] = ::lanes::branch!(
+            ph[SF].active, ::lanes::branch!(sf_sec_torque_active.lt(sf_isometric_torque),
+            (t34 * t140 + sf_bh * (t139 - t141)) / t35 - sf_bh * t34 / t35 * ((t141 + p
+            .sf_mvsh * t139) / t35), ::lanes::branch!(t37.lt(t40), - (t39 * t142 + t36 *
+            (t143 / t38 - t39 * ((t144 - t143) / t38))), - ((d.pole_continuation_0 + t42)
+            * t142 + t36 * ((t143 - p.lengthening_pole_fraction * t144) / t41 - t42 * (d
+            .pole_continuation_1 * t144 / t41))))), R::ZERO
         );
-        dfdt[CC_EE] = R::if_else(
-            ph[EE].active,
-            || R::if_else(
-                ee_sec_torque_active.lt(ee_isometric_torque),
-                || {
-                    (t51 * t146 + ee_bh * (t145 - t147)) / t52
-                        - ee_bh * t51 / t52 * ((t147 + p.ee_mvsh * t145) / t52)
-                },
-                || R::if_else(
-                    t54.lt(t57),
-                    || -(t56 * t148 + t53 * (t149 / t55 - t56 * ((t150 - t149) / t55))),
-                    || {
-                        -((d.pole_continuation_0 + t59) * t148
-                            + t53
-                                * ((t149 - p.lengthening_pole_fraction * t150) / t58
-                                    - t59 * (d.pole_continuation_1 * t150 / t58)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        dfdt[CC_EE] = ::lanes::branch!(
+            ph[EE].active, ::lanes::branch!(ee_sec_torque_active.lt(ee_isometric_torque),
+            (t51 * t146 + ee_bh * (t145 - t147)) / t52 - ee_bh * t51 / t52 * ((t147 + p
+            .ee_mvsh * t145) / t52), ::lanes::branch!(t54.lt(t57), - (t56 * t148 + t53 *
+            (t149 / t55 - t56 * ((t150 - t149) / t55))), - ((d.pole_continuation_0 + t59)
+            * t148 + t53 * ((t149 - p.lengthening_pole_fraction * t150) / t58 - t59 * (d
+            .pole_continuation_1 * t150 / t58))))), R::ZERO
         );
-        dfdt[CC_EF] = R::if_else(
-            ph[EF].active,
-            || R::if_else(
-                ef_sec_torque_active.lt(ef_isometric_torque),
-                || {
-                    (t68 * t152 + ef_bh * (t151 - t153)) / t69
-                        - ef_bh * t68 / t69 * ((t153 + p.ef_mvsh * t151) / t69)
-                },
-                || R::if_else(
-                    t71.lt(t74),
-                    || -(t73 * t154 + t70 * (t155 / t72 - t73 * ((t156 - t155) / t72))),
-                    || {
-                        -((d.pole_continuation_0 + t76) * t154
-                            + t70
-                                * ((t155 - p.lengthening_pole_fraction * t156) / t75
-                                    - t76 * (d.pole_continuation_1 * t156 / t75)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        dfdt[CC_EF] = ::lanes::branch!(
+            ph[EF].active, ::lanes::branch!(ef_sec_torque_active.lt(ef_isometric_torque),
+            (t68 * t152 + ef_bh * (t151 - t153)) / t69 - ef_bh * t68 / t69 * ((t153 + p
+            .ef_mvsh * t151) / t69), ::lanes::branch!(t71.lt(t74), - (t73 * t154 + t70 *
+            (t155 / t72 - t73 * ((t156 - t155) / t72))), - ((d.pole_continuation_0 + t76)
+            * t154 + t70 * ((t155 - p.lengthening_pole_fraction * t156) / t75 - t76 * (d
+            .pole_continuation_1 * t156 / t75))))), R::ZERO
         );
-        dfdt[CC_WF] = R::if_else(
-            ph[WF].active,
-            || R::if_else(
-                wf_sec_torque_active.lt(wf_isometric_torque),
-                || {
-                    (t85 * t158 + wf_bh * (t157 - t159)) / t86
-                        - wf_bh * t85 / t86 * ((t159 + p.wf_mvsh * t157) / t86)
-                },
-                || R::if_else(
-                    t88.lt(t91),
-                    || -(t90 * t160 + t87 * (t161 / t89 - t90 * ((t162 - t161) / t89))),
-                    || {
-                        -((d.pole_continuation_0 + t93) * t160
-                            + t87
-                                * ((t161 - p.lengthening_pole_fraction * t162) / t92
-                                    - t93 * (d.pole_continuation_1 * t162 / t92)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        dfdt[CC_WF] = ::lanes::branch!(
+            ph[WF].active, ::lanes::branch!(wf_sec_torque_active.lt(wf_isometric_torque),
+            (t85 * t158 + wf_bh * (t157 - t159)) / t86 - wf_bh * t85 / t86 * ((t159 + p
+            .wf_mvsh * t157) / t86), ::lanes::branch!(t88.lt(t91), - (t90 * t160 + t87 *
+            (t161 / t89 - t90 * ((t162 - t161) / t89))), - ((d.pole_continuation_0 + t93)
+            * t160 + t87 * ((t161 - p.lengthening_pole_fraction * t162) / t92 - t93 * (d
+            .pole_continuation_1 * t162 / t92))))), R::ZERO
         );
-        dfdt[CC_WE] = R::if_else(
-            ph[WE].active,
-            || R::if_else(
-                we_sec_torque_active.lt(we_isometric_torque),
-                || {
-                    (t102 * t164 + we_bh * (t163 - t165)) / t103
-                        - we_bh * t102 / t103 * ((t165 + p.we_mvsh * t163) / t103)
-                },
-                || R::if_else(
-                    t105.lt(t108),
-                    || {
-                        -(t107 * t166
-                            + t104 * (t167 / t106 - t107 * ((t168 - t167) / t106)))
-                    },
-                    || {
-                        -((d.pole_continuation_0 + t110) * t166
-                            + t104
-                                * ((t167 - p.lengthening_pole_fraction * t168) / t109
-                                    - t110 * (d.pole_continuation_1 * t168 / t109)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        dfdt[CC_WE] = ::lanes::branch!(
+            ph[WE].active, ::lanes::branch!(we_sec_torque_active.lt(we_isometric_torque),
+            (t102 * t164 + we_bh * (t163 - t165)) / t103 - we_bh * t102 / t103 * ((t165 +
+            p.we_mvsh * t163) / t103), ::lanes::branch!(t105.lt(t108), - (t107 * t166 +
+            t104 * (t167 / t106 - t107 * ((t168 - t167) / t106))), - ((d
+            .pole_continuation_0 + t110) * t166 + t104 * ((t167 - p
+            .lengthening_pole_fraction * t168) / t109 - t110 * (d.pole_continuation_1 *
+            t168 / t109))))), R::ZERO
         );
     }
     /// Each muscle's SEC + PEC torque (N·m, action frame): the `muscle_torque_nm` of
@@ -2611,106 +2216,88 @@ impl Arm {
     {
         let (p, d) = (&self.p, &self.d);
         let t1 = -t;
-        let se_activation = R::if_else(
-            ph[SE].active,
-            || ph[SE].base + ph[SE].amp * ((ph[SE].t0_s + t1) / ph[SE].tau_s).exp(),
-            || R::ZERO,
+        let se_activation = ::lanes::branch!(
+            ph[SE].active, ph[SE].base + ph[SE].amp * ((ph[SE].t0_s + t1) / ph[SE].tau_s)
+            .exp(), R::ZERO
         );
         let se_sec_stretch = y[CC_SE] - y[ANGLE_SHOULDER];
         let se_sec_torque_active = se_activation * d.se_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[SE].active,
-                    || (se_sec_stretch * d.se_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[SE].active, (se_sec_stretch * d.se_k2sec).exp(), R::ONE
                 ));
         let se_sec_torque = R::select(ph[SE].active, se_sec_torque_active, R::ZERO);
         let t2 = y[ANGLE_SHOULDER] + d.k18;
         let se_pec_torque = d.se_k1pec * (-1.0 + (-(t2 * d.se_k2pec)).exp())
             - p.se_pesl_nm_per_rad * t2;
         let se_torque = se_sec_torque + se_pec_torque;
-        let sf_activation = R::if_else(
-            ph[SF].active,
-            || ph[SF].base + ph[SF].amp * ((ph[SF].t0_s + t1) / ph[SF].tau_s).exp(),
-            || R::ZERO,
+        let sf_activation = ::lanes::branch!(
+            ph[SF].active, ph[SF].base + ph[SF].amp * ((ph[SF].t0_s + t1) / ph[SF].tau_s)
+            .exp(), R::ZERO
         );
         let sf_sec_stretch = y[ANGLE_SHOULDER] + y[CC_SF];
         let sf_sec_torque_active = sf_activation * d.sf_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[SF].active,
-                    || (sf_sec_stretch * d.sf_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[SF].active, (sf_sec_stretch * d.sf_k2sec).exp(), R::ONE
                 ));
         let sf_sec_torque = R::select(ph[SF].active, sf_sec_torque_active, R::ZERO);
         let sf_pec_torque = d.sf_k1pec * (-1.0 + (t2 * d.sf_k2pec).exp())
             + p.sf_pesl_nm_per_rad * t2;
         let sf_torque = sf_sec_torque + sf_pec_torque;
-        let ee_activation = R::if_else(
-            ph[EE].active,
-            || ph[EE].base + ph[EE].amp * ((ph[EE].t0_s + t1) / ph[EE].tau_s).exp(),
-            || R::ZERO,
+        let ee_activation = ::lanes::branch!(
+            ph[EE].active, ph[EE].base + ph[EE].amp * ((ph[EE].t0_s + t1) / ph[EE].tau_s)
+            .exp(), R::ZERO
         );
         let ee_sec_stretch = y[CC_EE] - y[ANGLE_ELBOW];
         let ee_sec_torque_active = ee_activation * d.ee_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[EE].active,
-                    || (ee_sec_stretch * d.ee_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[EE].active, (ee_sec_stretch * d.ee_k2sec).exp(), R::ONE
                 ));
         let ee_sec_torque = R::select(ph[EE].active, ee_sec_torque_active, R::ZERO);
         let t3 = y[ANGLE_ELBOW] + d.k36;
         let ee_pec_torque = d.ee_k1pec * (-1.0 + (-(t3 * d.ee_k2pec)).exp())
             - p.ee_pesl_nm_per_rad * t3;
         let ee_torque = ee_sec_torque + ee_pec_torque;
-        let ef_activation = R::if_else(
-            ph[EF].active,
-            || ph[EF].base + ph[EF].amp * ((ph[EF].t0_s + t1) / ph[EF].tau_s).exp(),
-            || R::ZERO,
+        let ef_activation = ::lanes::branch!(
+            ph[EF].active, ph[EF].base + ph[EF].amp * ((ph[EF].t0_s + t1) / ph[EF].tau_s)
+            .exp(), R::ZERO
         );
         let ef_sec_stretch = y[ANGLE_ELBOW] + y[CC_EF];
         let ef_sec_torque_active = ef_activation * d.ef_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[EF].active,
-                    || (ef_sec_stretch * d.ef_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[EF].active, (ef_sec_stretch * d.ef_k2sec).exp(), R::ONE
                 ));
         let ef_sec_torque = R::select(ph[EF].active, ef_sec_torque_active, R::ZERO);
         let ef_pec_torque = d.ef_k1pec * (-1.0 + (t3 * d.ef_k2pec).exp())
             + p.ef_pesl_nm_per_rad * t3;
         let ef_torque = ef_sec_torque + ef_pec_torque;
-        let wf_activation = R::if_else(
-            ph[WF].active,
-            || ph[WF].base + ph[WF].amp * ((ph[WF].t0_s + t1) / ph[WF].tau_s).exp(),
-            || R::ZERO,
+        let wf_activation = ::lanes::branch!(
+            ph[WF].active, ph[WF].base + ph[WF].amp * ((ph[WF].t0_s + t1) / ph[WF].tau_s)
+            .exp(), R::ZERO
         );
         let wf_sec_stretch = y[CC_WF] - y[ANGLE_WRIST];
         let wf_sec_torque_active = wf_activation * d.wf_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[WF].active,
-                    || (wf_sec_stretch * d.wf_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[WF].active, (wf_sec_stretch * d.wf_k2sec).exp(), R::ONE
                 ));
         let wf_sec_torque = R::select(ph[WF].active, wf_sec_torque_active, R::ZERO);
         let t4 = y[ANGLE_WRIST] + d.k51;
         let wf_pec_torque = d.wf_k1pec * (-1.0 + (-(t4 * d.wf_k2pec)).exp())
             - p.wf_pesl_nm_per_rad * t4;
         let wf_torque = wf_sec_torque + wf_pec_torque;
-        let we_activation = R::if_else(
-            ph[WE].active,
-            || ph[WE].base + ph[WE].amp * ((ph[WE].t0_s + t1) / ph[WE].tau_s).exp(),
-            || R::ZERO,
+        let we_activation = ::lanes::branch!(
+            ph[WE].active, ph[WE].base + ph[WE].amp * ((ph[WE].t0_s + t1) / ph[WE].tau_s)
+            .exp(), R::ZERO
         );
         let we_sec_stretch = y[ANGLE_WRIST] + y[CC_WE];
         let we_sec_torque_active = we_activation * d.we_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[WE].active,
-                    || (we_sec_stretch * d.we_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[WE].active, (we_sec_stretch * d.we_k2sec).exp(), R::ONE
                 ));
         let we_sec_torque = R::select(ph[WE].active, we_sec_torque_active, R::ZERO);
         let we_pec_torque = d.we_k1pec * (-1.0 + (t4 * d.we_k2pec).exp())
@@ -2731,26 +2318,21 @@ impl Arm {
     {
         let (p, d) = (&self.p, &self.d);
         let t1 = -t;
-        let se_activation = R::if_else(
-            ph[SE].active,
-            || ph[SE].base + ph[SE].amp * ((ph[SE].t0_s + t1) / ph[SE].tau_s).exp(),
-            || R::ZERO,
+        let se_activation = ::lanes::branch!(
+            ph[SE].active, ph[SE].base + ph[SE].amp * ((ph[SE].t0_s + t1) / ph[SE].tau_s)
+            .exp(), R::ZERO
         );
         let se_sec_stretch = y[CC_SE] - y[ANGLE_SHOULDER];
         let se_sec_torque_active = se_activation * d.se_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[SE].active,
-                    || (se_sec_stretch * d.se_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[SE].active, (se_sec_stretch * d.se_k2sec).exp(), R::ONE
                 ));
         let t2 = p.shoulder_flexion_sign * (y[CC_SE] + d.k18) + d.k19;
         let t3 = p.se_mmax_nm
             * (se_activation
-                * (R::if_else(
-                    ph[SE].active,
-                    || (-(t2 / p.se_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[SE].active, (- (t2 / p.se_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.se_mxsl_per_rad * t2));
         let se_isometric_torque = R::splat(d.se_mh_floor).max(t3);
         let se_bh = p.se_mvsh
@@ -2762,52 +2344,33 @@ impl Arm {
         let se_lengthening_pole = d.mvml_minus_1
             * (se_isometric_torque * d.se_pole_shape);
         let t7 = p.lengthening_pole_fraction * se_lengthening_pole;
-        let se_cc_velocity = R::if_else(
-            ph[SE].active,
-            || R::if_else(
-                se_sec_torque_active.lt(se_isometric_torque),
-                || {
-                    se_bh * (se_isometric_torque - t4)
-                        / (t4 + p.se_mvsh * se_isometric_torque)
-                },
-                || R::if_else(
-                    t6.lt(t7),
-                    || -(t5 * (t6 / (se_lengthening_pole - t6))),
-                    || {
-                        -(t5
-                            * (d.pole_continuation_0
-                                + (t6 - t7)
-                                    / (se_lengthening_pole * d.pole_continuation_1)))
-                    },
-                ),
-            ),
-            || y[VELOCITY_SHOULDER],
+        let se_cc_velocity = ::lanes::branch!(
+            ph[SE].active, ::lanes::branch!(se_sec_torque_active.lt(se_isometric_torque),
+            se_bh * (se_isometric_torque - t4) / (t4 + p.se_mvsh * se_isometric_torque),
+            ::lanes::branch!(t6.lt(t7), - (t5 * (t6 / (se_lengthening_pole - t6))), - (t5
+            * (d.pole_continuation_0 + (t6 - t7) / (se_lengthening_pole * d
+            .pole_continuation_1))))), y[VELOCITY_SHOULDER]
         );
         let se_sec_torque = R::select(ph[SE].active, se_sec_torque_active, R::ZERO);
         let t8 = y[ANGLE_SHOULDER] + d.k18;
         let se_pec_torque = d.se_k1pec * (-1.0 + (-(t8 * d.se_k2pec)).exp())
             - p.se_pesl_nm_per_rad * t8;
         let se_torque = se_sec_torque + se_pec_torque;
-        let sf_activation = R::if_else(
-            ph[SF].active,
-            || ph[SF].base + ph[SF].amp * ((ph[SF].t0_s + t1) / ph[SF].tau_s).exp(),
-            || R::ZERO,
+        let sf_activation = ::lanes::branch!(
+            ph[SF].active, ph[SF].base + ph[SF].amp * ((ph[SF].t0_s + t1) / ph[SF].tau_s)
+            .exp(), R::ZERO
         );
         let sf_sec_stretch = y[ANGLE_SHOULDER] + y[CC_SF];
         let sf_sec_torque_active = sf_activation * d.sf_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[SF].active,
-                    || (sf_sec_stretch * d.sf_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[SF].active, (sf_sec_stretch * d.sf_k2sec).exp(), R::ONE
                 ));
         let t9 = p.shoulder_flexion_sign * (d.k18 - y[CC_SF]) + d.k29;
         let t10 = p.sf_mmax_nm
             * (sf_activation
-                * (R::if_else(
-                    ph[SF].active,
-                    || (-(t9 / p.sf_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[SF].active, (- (t9 / p.sf_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.sf_mxsl_per_rad * t9));
         let sf_isometric_torque = R::splat(d.sf_mh_floor).max(t10);
         let sf_bh = p.sf_mvsh
@@ -2819,51 +2382,32 @@ impl Arm {
         let sf_lengthening_pole = d.mvml_minus_1
             * (sf_isometric_torque * d.sf_pole_shape);
         let t14 = p.lengthening_pole_fraction * sf_lengthening_pole;
-        let sf_cc_velocity = R::if_else(
-            ph[SF].active,
-            || R::if_else(
-                sf_sec_torque_active.lt(sf_isometric_torque),
-                || {
-                    sf_bh * (sf_isometric_torque - t11)
-                        / (t11 + p.sf_mvsh * sf_isometric_torque)
-                },
-                || R::if_else(
-                    t13.lt(t14),
-                    || -(t12 * (t13 / (sf_lengthening_pole - t13))),
-                    || {
-                        -(t12
-                            * (d.pole_continuation_0
-                                + (t13 - t14)
-                                    / (d.pole_continuation_1 * sf_lengthening_pole)))
-                    },
-                ),
-            ),
-            || -y[VELOCITY_SHOULDER],
+        let sf_cc_velocity = ::lanes::branch!(
+            ph[SF].active, ::lanes::branch!(sf_sec_torque_active.lt(sf_isometric_torque),
+            sf_bh * (sf_isometric_torque - t11) / (t11 + p.sf_mvsh *
+            sf_isometric_torque), ::lanes::branch!(t13.lt(t14), - (t12 * (t13 /
+            (sf_lengthening_pole - t13))), - (t12 * (d.pole_continuation_0 + (t13 - t14)
+            / (d.pole_continuation_1 * sf_lengthening_pole))))), - y[VELOCITY_SHOULDER]
         );
         let sf_sec_torque = R::select(ph[SF].active, sf_sec_torque_active, R::ZERO);
         let sf_pec_torque = d.sf_k1pec * (-1.0 + (t8 * d.sf_k2pec).exp())
             + p.sf_pesl_nm_per_rad * t8;
         let sf_torque = sf_sec_torque + sf_pec_torque;
-        let ee_activation = R::if_else(
-            ph[EE].active,
-            || ph[EE].base + ph[EE].amp * ((ph[EE].t0_s + t1) / ph[EE].tau_s).exp(),
-            || R::ZERO,
+        let ee_activation = ::lanes::branch!(
+            ph[EE].active, ph[EE].base + ph[EE].amp * ((ph[EE].t0_s + t1) / ph[EE].tau_s)
+            .exp(), R::ZERO
         );
         let ee_sec_stretch = y[CC_EE] - y[ANGLE_ELBOW];
         let ee_sec_torque_active = ee_activation * d.ee_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[EE].active,
-                    || (ee_sec_stretch * d.ee_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[EE].active, (ee_sec_stretch * d.ee_k2sec).exp(), R::ONE
                 ));
         let t15 = p.elbow_flexion_sign * (y[CC_EE] + d.k36) + d.k37;
         let t16 = p.ee_mmax_nm
             * (ee_activation
-                * (R::if_else(
-                    ph[EE].active,
-                    || (-(t15 / p.ee_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[EE].active, (- (t15 / p.ee_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.ee_mxsl_per_rad * t15));
         let ee_isometric_torque = R::splat(d.ee_mh_floor).max(t16);
         let ee_bh = p.ee_mvsh
@@ -2875,52 +2419,33 @@ impl Arm {
         let ee_lengthening_pole = d.mvml_minus_1
             * (ee_isometric_torque * d.ee_pole_shape);
         let t20 = p.lengthening_pole_fraction * ee_lengthening_pole;
-        let ee_cc_velocity = R::if_else(
-            ph[EE].active,
-            || R::if_else(
-                ee_sec_torque_active.lt(ee_isometric_torque),
-                || {
-                    ee_bh * (ee_isometric_torque - t17)
-                        / (t17 + p.ee_mvsh * ee_isometric_torque)
-                },
-                || R::if_else(
-                    t19.lt(t20),
-                    || -(t18 * (t19 / (ee_lengthening_pole - t19))),
-                    || {
-                        -(t18
-                            * (d.pole_continuation_0
-                                + (t19 - t20)
-                                    / (d.pole_continuation_1 * ee_lengthening_pole)))
-                    },
-                ),
-            ),
-            || y[VELOCITY_ELBOW],
+        let ee_cc_velocity = ::lanes::branch!(
+            ph[EE].active, ::lanes::branch!(ee_sec_torque_active.lt(ee_isometric_torque),
+            ee_bh * (ee_isometric_torque - t17) / (t17 + p.ee_mvsh *
+            ee_isometric_torque), ::lanes::branch!(t19.lt(t20), - (t18 * (t19 /
+            (ee_lengthening_pole - t19))), - (t18 * (d.pole_continuation_0 + (t19 - t20)
+            / (d.pole_continuation_1 * ee_lengthening_pole))))), y[VELOCITY_ELBOW]
         );
         let ee_sec_torque = R::select(ph[EE].active, ee_sec_torque_active, R::ZERO);
         let t21 = y[ANGLE_ELBOW] + d.k36;
         let ee_pec_torque = d.ee_k1pec * (-1.0 + (-(t21 * d.ee_k2pec)).exp())
             - p.ee_pesl_nm_per_rad * t21;
         let ee_torque = ee_sec_torque + ee_pec_torque;
-        let ef_activation = R::if_else(
-            ph[EF].active,
-            || ph[EF].base + ph[EF].amp * ((ph[EF].t0_s + t1) / ph[EF].tau_s).exp(),
-            || R::ZERO,
+        let ef_activation = ::lanes::branch!(
+            ph[EF].active, ph[EF].base + ph[EF].amp * ((ph[EF].t0_s + t1) / ph[EF].tau_s)
+            .exp(), R::ZERO
         );
         let ef_sec_stretch = y[ANGLE_ELBOW] + y[CC_EF];
         let ef_sec_torque_active = ef_activation * d.ef_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[EF].active,
-                    || (ef_sec_stretch * d.ef_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[EF].active, (ef_sec_stretch * d.ef_k2sec).exp(), R::ONE
                 ));
         let t22 = p.elbow_flexion_sign * (d.k36 - y[CC_EF]) + d.k44;
         let t23 = p.ef_mmax_nm
             * (ef_activation
-                * (R::if_else(
-                    ph[EF].active,
-                    || (-(t22 / p.ef_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[EF].active, (- (t22 / p.ef_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.ef_mxsl_per_rad * t22));
         let ef_isometric_torque = R::splat(d.ef_mh_floor).max(t23);
         let ef_bh = p.ef_mvsh
@@ -2932,51 +2457,32 @@ impl Arm {
         let ef_lengthening_pole = d.mvml_minus_1
             * (ef_isometric_torque * d.ef_pole_shape);
         let t27 = p.lengthening_pole_fraction * ef_lengthening_pole;
-        let ef_cc_velocity = R::if_else(
-            ph[EF].active,
-            || R::if_else(
-                ef_sec_torque_active.lt(ef_isometric_torque),
-                || {
-                    ef_bh * (ef_isometric_torque - t24)
-                        / (t24 + p.ef_mvsh * ef_isometric_torque)
-                },
-                || R::if_else(
-                    t26.lt(t27),
-                    || -(t25 * (t26 / (ef_lengthening_pole - t26))),
-                    || {
-                        -(t25
-                            * (d.pole_continuation_0
-                                + (t26 - t27)
-                                    / (d.pole_continuation_1 * ef_lengthening_pole)))
-                    },
-                ),
-            ),
-            || -y[VELOCITY_ELBOW],
+        let ef_cc_velocity = ::lanes::branch!(
+            ph[EF].active, ::lanes::branch!(ef_sec_torque_active.lt(ef_isometric_torque),
+            ef_bh * (ef_isometric_torque - t24) / (t24 + p.ef_mvsh *
+            ef_isometric_torque), ::lanes::branch!(t26.lt(t27), - (t25 * (t26 /
+            (ef_lengthening_pole - t26))), - (t25 * (d.pole_continuation_0 + (t26 - t27)
+            / (d.pole_continuation_1 * ef_lengthening_pole))))), - y[VELOCITY_ELBOW]
         );
         let ef_sec_torque = R::select(ph[EF].active, ef_sec_torque_active, R::ZERO);
         let ef_pec_torque = d.ef_k1pec * (-1.0 + (t21 * d.ef_k2pec).exp())
             + p.ef_pesl_nm_per_rad * t21;
         let ef_torque = ef_sec_torque + ef_pec_torque;
-        let wf_activation = R::if_else(
-            ph[WF].active,
-            || ph[WF].base + ph[WF].amp * ((ph[WF].t0_s + t1) / ph[WF].tau_s).exp(),
-            || R::ZERO,
+        let wf_activation = ::lanes::branch!(
+            ph[WF].active, ph[WF].base + ph[WF].amp * ((ph[WF].t0_s + t1) / ph[WF].tau_s)
+            .exp(), R::ZERO
         );
         let wf_sec_stretch = y[CC_WF] - y[ANGLE_WRIST];
         let wf_sec_torque_active = wf_activation * d.wf_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[WF].active,
-                    || (wf_sec_stretch * d.wf_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[WF].active, (wf_sec_stretch * d.wf_k2sec).exp(), R::ONE
                 ));
         let t28 = p.wrist_flexion_sign * (y[CC_WF] + d.k51) + d.k52;
         let t29 = p.wf_mmax_nm
             * (wf_activation
-                * (R::if_else(
-                    ph[WF].active,
-                    || (-(t28 / p.wf_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[WF].active, (- (t28 / p.wf_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.wf_mxsl_per_rad * t28));
         let wf_isometric_torque = R::splat(d.wf_mh_floor).max(t29);
         let wf_bh = p.wf_mvsh
@@ -2988,52 +2494,33 @@ impl Arm {
         let wf_lengthening_pole = d.mvml_minus_1
             * (wf_isometric_torque * d.wf_pole_shape);
         let t33 = p.lengthening_pole_fraction * wf_lengthening_pole;
-        let wf_cc_velocity = R::if_else(
-            ph[WF].active,
-            || R::if_else(
-                wf_sec_torque_active.lt(wf_isometric_torque),
-                || {
-                    wf_bh * (wf_isometric_torque - t30)
-                        / (t30 + p.wf_mvsh * wf_isometric_torque)
-                },
-                || R::if_else(
-                    t32.lt(t33),
-                    || -(t31 * (t32 / (wf_lengthening_pole - t32))),
-                    || {
-                        -(t31
-                            * (d.pole_continuation_0
-                                + (t32 - t33)
-                                    / (d.pole_continuation_1 * wf_lengthening_pole)))
-                    },
-                ),
-            ),
-            || y[VELOCITY_WRIST],
+        let wf_cc_velocity = ::lanes::branch!(
+            ph[WF].active, ::lanes::branch!(wf_sec_torque_active.lt(wf_isometric_torque),
+            wf_bh * (wf_isometric_torque - t30) / (t30 + p.wf_mvsh *
+            wf_isometric_torque), ::lanes::branch!(t32.lt(t33), - (t31 * (t32 /
+            (wf_lengthening_pole - t32))), - (t31 * (d.pole_continuation_0 + (t32 - t33)
+            / (d.pole_continuation_1 * wf_lengthening_pole))))), y[VELOCITY_WRIST]
         );
         let wf_sec_torque = R::select(ph[WF].active, wf_sec_torque_active, R::ZERO);
         let t34 = y[ANGLE_WRIST] + d.k51;
         let wf_pec_torque = d.wf_k1pec * (-1.0 + (-(t34 * d.wf_k2pec)).exp())
             - p.wf_pesl_nm_per_rad * t34;
         let wf_torque = wf_sec_torque + wf_pec_torque;
-        let we_activation = R::if_else(
-            ph[WE].active,
-            || ph[WE].base + ph[WE].amp * ((ph[WE].t0_s + t1) / ph[WE].tau_s).exp(),
-            || R::ZERO,
+        let we_activation = ::lanes::branch!(
+            ph[WE].active, ph[WE].base + ph[WE].amp * ((ph[WE].t0_s + t1) / ph[WE].tau_s)
+            .exp(), R::ZERO
         );
         let we_sec_stretch = y[ANGLE_WRIST] + y[CC_WE];
         let we_sec_torque_active = we_activation * d.we_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[WE].active,
-                    || (we_sec_stretch * d.we_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[WE].active, (we_sec_stretch * d.we_k2sec).exp(), R::ONE
                 ));
         let t35 = p.wrist_flexion_sign * (d.k51 - y[CC_WE]) + d.k59;
         let t36 = p.we_mmax_nm
             * (we_activation
-                * (R::if_else(
-                    ph[WE].active,
-                    || (-(t35 / p.we_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[WE].active, (- (t35 / p.we_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.we_mxsl_per_rad * t35));
         let we_isometric_torque = R::splat(d.we_mh_floor).max(t36);
         let we_bh = p.we_mvsh
@@ -3045,26 +2532,12 @@ impl Arm {
         let we_lengthening_pole = d.mvml_minus_1
             * (we_isometric_torque * d.we_pole_shape);
         let t40 = p.lengthening_pole_fraction * we_lengthening_pole;
-        let we_cc_velocity = R::if_else(
-            ph[WE].active,
-            || R::if_else(
-                we_sec_torque_active.lt(we_isometric_torque),
-                || {
-                    we_bh * (we_isometric_torque - t37)
-                        / (t37 + p.we_mvsh * we_isometric_torque)
-                },
-                || R::if_else(
-                    t39.lt(t40),
-                    || -(t38 * (t39 / (we_lengthening_pole - t39))),
-                    || {
-                        -(t38
-                            * (d.pole_continuation_0
-                                + (t39 - t40)
-                                    / (d.pole_continuation_1 * we_lengthening_pole)))
-                    },
-                ),
-            ),
-            || -y[VELOCITY_WRIST],
+        let we_cc_velocity = ::lanes::branch!(
+            ph[WE].active, ::lanes::branch!(we_sec_torque_active.lt(we_isometric_torque),
+            we_bh * (we_isometric_torque - t37) / (t37 + p.we_mvsh *
+            we_isometric_torque), ::lanes::branch!(t39.lt(t40), - (t38 * (t39 /
+            (we_lengthening_pole - t39))), - (t38 * (d.pole_continuation_0 + (t39 - t40)
+            / (d.pole_continuation_1 * we_lengthening_pole))))), - y[VELOCITY_WRIST]
         );
         let we_sec_torque = R::select(ph[WE].active, we_sec_torque_active, R::ZERO);
         let we_pec_torque = d.we_k1pec * (-1.0 + (t34 * d.we_k2pec).exp())

@@ -1038,6 +1038,21 @@ impl Arm {
     where
         f64: Scalar<R>,
     {
+        self.rhs_inline(t, y, ph, dy)
+    }
+    /// [`Arm::rhs`], always inlined: for a kernel that compiles it at its own
+    /// instruction set (`lanes::Isa::run`).
+    #[inline(always)]
+    pub fn rhs_inline<R: Real>(
+        &self,
+        t: R,
+        y: &[R; DIM],
+        ph: &Phases<R>,
+        dy: &mut [R; DIM],
+    )
+    where
+        f64: Scalar<R>,
+    {
         let (p, d) = (&self.p, &self.d);
         let t1 = y[VELOCITY_SHOULDER] + y[VELOCITY_ELBOW];
         let t2 = y[VELOCITY_WRIST] + t1;
@@ -1080,26 +1095,21 @@ impl Arm {
         let t33 = -t32;
         let t34 = -(d.k12 * (p.forearm_length_m * t30));
         let t35 = -t;
-        let se_activation = R::if_else(
-            ph[SE].active,
-            || ph[SE].base + ph[SE].amp * ((ph[SE].t0_s + t35) / ph[SE].tau_s).exp(),
-            || R::ZERO,
+        let se_activation = ::lanes::branch!(
+            ph[SE].active, ph[SE].base + ph[SE].amp * ((ph[SE].t0_s + t35) / ph[SE]
+            .tau_s).exp(), R::ZERO
         );
         let se_sec_stretch = y[CC_SE] - y[ANGLE_SHOULDER];
         let se_sec_torque_active = se_activation * d.se_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[SE].active,
-                    || (se_sec_stretch * d.se_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[SE].active, (se_sec_stretch * d.se_k2sec).exp(), R::ONE
                 ));
         let t36 = p.shoulder_flexion_sign * (y[CC_SE] + d.k18) + d.k19;
         let t37 = p.se_mmax_nm
             * (se_activation
-                * (R::if_else(
-                    ph[SE].active,
-                    || (-(t36 / p.se_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[SE].active, (- (t36 / p.se_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.se_mxsl_per_rad * t36));
         let se_isometric_torque = R::splat(d.se_mh_floor).max(t37);
         let se_bh = p.se_mvsh
@@ -1111,52 +1121,33 @@ impl Arm {
         let se_lengthening_pole = d.mvml_minus_1
             * (se_isometric_torque * d.se_pole_shape);
         let t41 = p.lengthening_pole_fraction * se_lengthening_pole;
-        let se_cc_velocity = R::if_else(
-            ph[SE].active,
-            || R::if_else(
-                se_sec_torque_active.lt(se_isometric_torque),
-                || {
-                    se_bh * (se_isometric_torque - t38)
-                        / (t38 + p.se_mvsh * se_isometric_torque)
-                },
-                || R::if_else(
-                    t40.lt(t41),
-                    || -(t39 * (t40 / (se_lengthening_pole - t40))),
-                    || {
-                        -(t39
-                            * (d.pole_continuation_0
-                                + (t40 - t41)
-                                    / (se_lengthening_pole * d.pole_continuation_1)))
-                    },
-                ),
-            ),
-            || y[VELOCITY_SHOULDER],
+        let se_cc_velocity = ::lanes::branch!(
+            ph[SE].active, ::lanes::branch!(se_sec_torque_active.lt(se_isometric_torque),
+            se_bh * (se_isometric_torque - t38) / (t38 + p.se_mvsh *
+            se_isometric_torque), ::lanes::branch!(t40.lt(t41), - (t39 * (t40 /
+            (se_lengthening_pole - t40))), - (t39 * (d.pole_continuation_0 + (t40 - t41)
+            / (se_lengthening_pole * d.pole_continuation_1))))), y[VELOCITY_SHOULDER]
         );
         let se_sec_torque = R::select(ph[SE].active, se_sec_torque_active, R::ZERO);
         let t42 = y[ANGLE_SHOULDER] + d.k18;
         let se_pec_torque = d.se_k1pec * (-1.0 + (-(t42 * d.se_k2pec)).exp())
             - p.se_pesl_nm_per_rad * t42;
         let se_torque = se_sec_torque + se_pec_torque;
-        let sf_activation = R::if_else(
-            ph[SF].active,
-            || ph[SF].base + ph[SF].amp * ((ph[SF].t0_s + t35) / ph[SF].tau_s).exp(),
-            || R::ZERO,
+        let sf_activation = ::lanes::branch!(
+            ph[SF].active, ph[SF].base + ph[SF].amp * ((ph[SF].t0_s + t35) / ph[SF]
+            .tau_s).exp(), R::ZERO
         );
         let sf_sec_stretch = y[ANGLE_SHOULDER] + y[CC_SF];
         let sf_sec_torque_active = sf_activation * d.sf_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[SF].active,
-                    || (sf_sec_stretch * d.sf_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[SF].active, (sf_sec_stretch * d.sf_k2sec).exp(), R::ONE
                 ));
         let t43 = p.shoulder_flexion_sign * (d.k18 - y[CC_SF]) + d.k29;
         let t44 = p.sf_mmax_nm
             * (sf_activation
-                * (R::if_else(
-                    ph[SF].active,
-                    || (-(t43 / p.sf_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[SF].active, (- (t43 / p.sf_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.sf_mxsl_per_rad * t43));
         let sf_isometric_torque = R::splat(d.sf_mh_floor).max(t44);
         let sf_bh = p.sf_mvsh
@@ -1168,51 +1159,32 @@ impl Arm {
         let sf_lengthening_pole = d.mvml_minus_1
             * (sf_isometric_torque * d.sf_pole_shape);
         let t48 = p.lengthening_pole_fraction * sf_lengthening_pole;
-        let sf_cc_velocity = R::if_else(
-            ph[SF].active,
-            || R::if_else(
-                sf_sec_torque_active.lt(sf_isometric_torque),
-                || {
-                    sf_bh * (sf_isometric_torque - t45)
-                        / (t45 + p.sf_mvsh * sf_isometric_torque)
-                },
-                || R::if_else(
-                    t47.lt(t48),
-                    || -(t46 * (t47 / (sf_lengthening_pole - t47))),
-                    || {
-                        -(t46
-                            * (d.pole_continuation_0
-                                + (t47 - t48)
-                                    / (d.pole_continuation_1 * sf_lengthening_pole)))
-                    },
-                ),
-            ),
-            || -y[VELOCITY_SHOULDER],
+        let sf_cc_velocity = ::lanes::branch!(
+            ph[SF].active, ::lanes::branch!(sf_sec_torque_active.lt(sf_isometric_torque),
+            sf_bh * (sf_isometric_torque - t45) / (t45 + p.sf_mvsh *
+            sf_isometric_torque), ::lanes::branch!(t47.lt(t48), - (t46 * (t47 /
+            (sf_lengthening_pole - t47))), - (t46 * (d.pole_continuation_0 + (t47 - t48)
+            / (d.pole_continuation_1 * sf_lengthening_pole))))), - y[VELOCITY_SHOULDER]
         );
         let sf_sec_torque = R::select(ph[SF].active, sf_sec_torque_active, R::ZERO);
         let sf_pec_torque = d.sf_k1pec * (-1.0 + (t42 * d.sf_k2pec).exp())
             + p.sf_pesl_nm_per_rad * t42;
         let sf_torque = sf_sec_torque + sf_pec_torque;
-        let ee_activation = R::if_else(
-            ph[EE].active,
-            || ph[EE].base + ph[EE].amp * ((ph[EE].t0_s + t35) / ph[EE].tau_s).exp(),
-            || R::ZERO,
+        let ee_activation = ::lanes::branch!(
+            ph[EE].active, ph[EE].base + ph[EE].amp * ((ph[EE].t0_s + t35) / ph[EE]
+            .tau_s).exp(), R::ZERO
         );
         let ee_sec_stretch = y[CC_EE] - y[ANGLE_ELBOW];
         let ee_sec_torque_active = ee_activation * d.ee_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[EE].active,
-                    || (ee_sec_stretch * d.ee_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[EE].active, (ee_sec_stretch * d.ee_k2sec).exp(), R::ONE
                 ));
         let t49 = p.elbow_flexion_sign * (y[CC_EE] + d.k36) + d.k37;
         let t50 = p.ee_mmax_nm
             * (ee_activation
-                * (R::if_else(
-                    ph[EE].active,
-                    || (-(t49 / p.ee_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[EE].active, (- (t49 / p.ee_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.ee_mxsl_per_rad * t49));
         let ee_isometric_torque = R::splat(d.ee_mh_floor).max(t50);
         let ee_bh = p.ee_mvsh
@@ -1224,52 +1196,33 @@ impl Arm {
         let ee_lengthening_pole = d.mvml_minus_1
             * (ee_isometric_torque * d.ee_pole_shape);
         let t54 = p.lengthening_pole_fraction * ee_lengthening_pole;
-        let ee_cc_velocity = R::if_else(
-            ph[EE].active,
-            || R::if_else(
-                ee_sec_torque_active.lt(ee_isometric_torque),
-                || {
-                    ee_bh * (ee_isometric_torque - t51)
-                        / (t51 + p.ee_mvsh * ee_isometric_torque)
-                },
-                || R::if_else(
-                    t53.lt(t54),
-                    || -(t52 * (t53 / (ee_lengthening_pole - t53))),
-                    || {
-                        -(t52
-                            * (d.pole_continuation_0
-                                + (t53 - t54)
-                                    / (d.pole_continuation_1 * ee_lengthening_pole)))
-                    },
-                ),
-            ),
-            || y[VELOCITY_ELBOW],
+        let ee_cc_velocity = ::lanes::branch!(
+            ph[EE].active, ::lanes::branch!(ee_sec_torque_active.lt(ee_isometric_torque),
+            ee_bh * (ee_isometric_torque - t51) / (t51 + p.ee_mvsh *
+            ee_isometric_torque), ::lanes::branch!(t53.lt(t54), - (t52 * (t53 /
+            (ee_lengthening_pole - t53))), - (t52 * (d.pole_continuation_0 + (t53 - t54)
+            / (d.pole_continuation_1 * ee_lengthening_pole))))), y[VELOCITY_ELBOW]
         );
         let ee_sec_torque = R::select(ph[EE].active, ee_sec_torque_active, R::ZERO);
         let t55 = y[ANGLE_ELBOW] + d.k36;
         let ee_pec_torque = d.ee_k1pec * (-1.0 + (-(t55 * d.ee_k2pec)).exp())
             - p.ee_pesl_nm_per_rad * t55;
         let ee_torque = ee_sec_torque + ee_pec_torque;
-        let ef_activation = R::if_else(
-            ph[EF].active,
-            || ph[EF].base + ph[EF].amp * ((ph[EF].t0_s + t35) / ph[EF].tau_s).exp(),
-            || R::ZERO,
+        let ef_activation = ::lanes::branch!(
+            ph[EF].active, ph[EF].base + ph[EF].amp * ((ph[EF].t0_s + t35) / ph[EF]
+            .tau_s).exp(), R::ZERO
         );
         let ef_sec_stretch = y[ANGLE_ELBOW] + y[CC_EF];
         let ef_sec_torque_active = ef_activation * d.ef_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[EF].active,
-                    || (ef_sec_stretch * d.ef_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[EF].active, (ef_sec_stretch * d.ef_k2sec).exp(), R::ONE
                 ));
         let t56 = p.elbow_flexion_sign * (d.k36 - y[CC_EF]) + d.k44;
         let t57 = p.ef_mmax_nm
             * (ef_activation
-                * (R::if_else(
-                    ph[EF].active,
-                    || (-(t56 / p.ef_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[EF].active, (- (t56 / p.ef_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.ef_mxsl_per_rad * t56));
         let ef_isometric_torque = R::splat(d.ef_mh_floor).max(t57);
         let ef_bh = p.ef_mvsh
@@ -1281,51 +1234,32 @@ impl Arm {
         let ef_lengthening_pole = d.mvml_minus_1
             * (ef_isometric_torque * d.ef_pole_shape);
         let t61 = p.lengthening_pole_fraction * ef_lengthening_pole;
-        let ef_cc_velocity = R::if_else(
-            ph[EF].active,
-            || R::if_else(
-                ef_sec_torque_active.lt(ef_isometric_torque),
-                || {
-                    ef_bh * (ef_isometric_torque - t58)
-                        / (t58 + p.ef_mvsh * ef_isometric_torque)
-                },
-                || R::if_else(
-                    t60.lt(t61),
-                    || -(t59 * (t60 / (ef_lengthening_pole - t60))),
-                    || {
-                        -(t59
-                            * (d.pole_continuation_0
-                                + (t60 - t61)
-                                    / (d.pole_continuation_1 * ef_lengthening_pole)))
-                    },
-                ),
-            ),
-            || -y[VELOCITY_ELBOW],
+        let ef_cc_velocity = ::lanes::branch!(
+            ph[EF].active, ::lanes::branch!(ef_sec_torque_active.lt(ef_isometric_torque),
+            ef_bh * (ef_isometric_torque - t58) / (t58 + p.ef_mvsh *
+            ef_isometric_torque), ::lanes::branch!(t60.lt(t61), - (t59 * (t60 /
+            (ef_lengthening_pole - t60))), - (t59 * (d.pole_continuation_0 + (t60 - t61)
+            / (d.pole_continuation_1 * ef_lengthening_pole))))), - y[VELOCITY_ELBOW]
         );
         let ef_sec_torque = R::select(ph[EF].active, ef_sec_torque_active, R::ZERO);
         let ef_pec_torque = d.ef_k1pec * (-1.0 + (t55 * d.ef_k2pec).exp())
             + p.ef_pesl_nm_per_rad * t55;
         let ef_torque = ef_sec_torque + ef_pec_torque;
-        let wf_activation = R::if_else(
-            ph[WF].active,
-            || ph[WF].base + ph[WF].amp * ((ph[WF].t0_s + t35) / ph[WF].tau_s).exp(),
-            || R::ZERO,
+        let wf_activation = ::lanes::branch!(
+            ph[WF].active, ph[WF].base + ph[WF].amp * ((ph[WF].t0_s + t35) / ph[WF]
+            .tau_s).exp(), R::ZERO
         );
         let wf_sec_stretch = y[CC_WF] - y[ANGLE_WRIST];
         let wf_sec_torque_active = wf_activation * d.wf_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[WF].active,
-                    || (wf_sec_stretch * d.wf_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[WF].active, (wf_sec_stretch * d.wf_k2sec).exp(), R::ONE
                 ));
         let t62 = p.wrist_flexion_sign * (y[CC_WF] + d.k51) + d.k52;
         let t63 = p.wf_mmax_nm
             * (wf_activation
-                * (R::if_else(
-                    ph[WF].active,
-                    || (-(t62 / p.wf_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[WF].active, (- (t62 / p.wf_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.wf_mxsl_per_rad * t62));
         let wf_isometric_torque = R::splat(d.wf_mh_floor).max(t63);
         let wf_bh = p.wf_mvsh
@@ -1337,52 +1271,33 @@ impl Arm {
         let wf_lengthening_pole = d.mvml_minus_1
             * (wf_isometric_torque * d.wf_pole_shape);
         let t67 = p.lengthening_pole_fraction * wf_lengthening_pole;
-        let wf_cc_velocity = R::if_else(
-            ph[WF].active,
-            || R::if_else(
-                wf_sec_torque_active.lt(wf_isometric_torque),
-                || {
-                    wf_bh * (wf_isometric_torque - t64)
-                        / (t64 + p.wf_mvsh * wf_isometric_torque)
-                },
-                || R::if_else(
-                    t66.lt(t67),
-                    || -(t65 * (t66 / (wf_lengthening_pole - t66))),
-                    || {
-                        -(t65
-                            * (d.pole_continuation_0
-                                + (t66 - t67)
-                                    / (d.pole_continuation_1 * wf_lengthening_pole)))
-                    },
-                ),
-            ),
-            || y[VELOCITY_WRIST],
+        let wf_cc_velocity = ::lanes::branch!(
+            ph[WF].active, ::lanes::branch!(wf_sec_torque_active.lt(wf_isometric_torque),
+            wf_bh * (wf_isometric_torque - t64) / (t64 + p.wf_mvsh *
+            wf_isometric_torque), ::lanes::branch!(t66.lt(t67), - (t65 * (t66 /
+            (wf_lengthening_pole - t66))), - (t65 * (d.pole_continuation_0 + (t66 - t67)
+            / (d.pole_continuation_1 * wf_lengthening_pole))))), y[VELOCITY_WRIST]
         );
         let wf_sec_torque = R::select(ph[WF].active, wf_sec_torque_active, R::ZERO);
         let t68 = y[ANGLE_WRIST] + d.k51;
         let wf_pec_torque = d.wf_k1pec * (-1.0 + (-(t68 * d.wf_k2pec)).exp())
             - p.wf_pesl_nm_per_rad * t68;
         let wf_torque = wf_sec_torque + wf_pec_torque;
-        let we_activation = R::if_else(
-            ph[WE].active,
-            || ph[WE].base + ph[WE].amp * ((ph[WE].t0_s + t35) / ph[WE].tau_s).exp(),
-            || R::ZERO,
+        let we_activation = ::lanes::branch!(
+            ph[WE].active, ph[WE].base + ph[WE].amp * ((ph[WE].t0_s + t35) / ph[WE]
+            .tau_s).exp(), R::ZERO
         );
         let we_sec_stretch = y[ANGLE_WRIST] + y[CC_WE];
         let we_sec_torque_active = we_activation * d.we_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[WE].active,
-                    || (we_sec_stretch * d.we_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[WE].active, (we_sec_stretch * d.we_k2sec).exp(), R::ONE
                 ));
         let t69 = p.wrist_flexion_sign * (d.k51 - y[CC_WE]) + d.k59;
         let t70 = p.we_mmax_nm
             * (we_activation
-                * (R::if_else(
-                    ph[WE].active,
-                    || (-(t69 / p.we_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[WE].active, (- (t69 / p.we_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.we_mxsl_per_rad * t69));
         let we_isometric_torque = R::splat(d.we_mh_floor).max(t70);
         let we_bh = p.we_mvsh
@@ -1394,26 +1309,12 @@ impl Arm {
         let we_lengthening_pole = d.mvml_minus_1
             * (we_isometric_torque * d.we_pole_shape);
         let t74 = p.lengthening_pole_fraction * we_lengthening_pole;
-        let we_cc_velocity = R::if_else(
-            ph[WE].active,
-            || R::if_else(
-                we_sec_torque_active.lt(we_isometric_torque),
-                || {
-                    we_bh * (we_isometric_torque - t71)
-                        / (t71 + p.we_mvsh * we_isometric_torque)
-                },
-                || R::if_else(
-                    t73.lt(t74),
-                    || -(t72 * (t73 / (we_lengthening_pole - t73))),
-                    || {
-                        -(t72
-                            * (d.pole_continuation_0
-                                + (t73 - t74)
-                                    / (d.pole_continuation_1 * we_lengthening_pole)))
-                    },
-                ),
-            ),
-            || -y[VELOCITY_WRIST],
+        let we_cc_velocity = ::lanes::branch!(
+            ph[WE].active, ::lanes::branch!(we_sec_torque_active.lt(we_isometric_torque),
+            we_bh * (we_isometric_torque - t71) / (t71 + p.we_mvsh *
+            we_isometric_torque), ::lanes::branch!(t73.lt(t74), - (t72 * (t73 /
+            (we_lengthening_pole - t73))), - (t72 * (d.pole_continuation_0 + (t73 - t74)
+            / (d.pole_continuation_1 * we_lengthening_pole))))), - y[VELOCITY_WRIST]
         );
         let we_sec_torque = R::select(ph[WE].active, we_sec_torque_active, R::ZERO);
         let we_pec_torque = d.we_k1pec * (-1.0 + (t68 * d.we_k2pec).exp())
@@ -1423,26 +1324,21 @@ impl Arm {
             + p.tl_shoulder_ratio * y[ANGLE_SHOULDER];
         let tl_angular_velocity = p.tl_elbow_ratio * y[VELOCITY_ELBOW]
             + p.tl_shoulder_ratio * y[VELOCITY_SHOULDER];
-        let tl_activation = R::if_else(
-            ph[TL].active,
-            || ph[TL].base + ph[TL].amp * ((ph[TL].t0_s + t35) / ph[TL].tau_s).exp(),
-            || R::ZERO,
+        let tl_activation = ::lanes::branch!(
+            ph[TL].active, ph[TL].base + ph[TL].amp * ((ph[TL].t0_s + t35) / ph[TL]
+            .tau_s).exp(), R::ZERO
         );
         let tl_sec_stretch = y[CC_TL] - tl_angle;
         let tl_sec_torque_active = tl_activation * d.tl_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[TL].active,
-                    || (tl_sec_stretch * d.tl_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[TL].active, (tl_sec_stretch * d.tl_k2sec).exp(), R::ONE
                 ));
         let t75 = p.elbow_flexion_sign * (y[CC_TL] + d.k66) + d.k67;
         let t76 = p.tl_mmax_nm
             * (tl_activation
-                * (R::if_else(
-                    ph[TL].active,
-                    || (-(t75 / p.tl_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[TL].active, (- (t75 / p.tl_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.tl_mxsl_per_rad * t75));
         let tl_isometric_torque = R::splat(d.tl_mh_floor).max(t76);
         let tl_bh = p.tl_mvsh
@@ -1454,26 +1350,12 @@ impl Arm {
         let tl_lengthening_pole = d.mvml_minus_1
             * (tl_isometric_torque * d.tl_pole_shape);
         let t80 = p.lengthening_pole_fraction * tl_lengthening_pole;
-        let tl_cc_velocity = R::if_else(
-            ph[TL].active,
-            || R::if_else(
-                tl_sec_torque_active.lt(tl_isometric_torque),
-                || {
-                    tl_bh * (tl_isometric_torque - t77)
-                        / (t77 + p.tl_mvsh * tl_isometric_torque)
-                },
-                || R::if_else(
-                    t79.lt(t80),
-                    || -(t78 * (t79 / (tl_lengthening_pole - t79))),
-                    || {
-                        -(t78
-                            * (d.pole_continuation_0
-                                + (t79 - t80)
-                                    / (d.pole_continuation_1 * tl_lengthening_pole)))
-                    },
-                ),
-            ),
-            || tl_angular_velocity,
+        let tl_cc_velocity = ::lanes::branch!(
+            ph[TL].active, ::lanes::branch!(tl_sec_torque_active.lt(tl_isometric_torque),
+            tl_bh * (tl_isometric_torque - t77) / (t77 + p.tl_mvsh *
+            tl_isometric_torque), ::lanes::branch!(t79.lt(t80), - (t78 * (t79 /
+            (tl_lengthening_pole - t79))), - (t78 * (d.pole_continuation_0 + (t79 - t80)
+            / (d.pole_continuation_1 * tl_lengthening_pole))))), tl_angular_velocity
         );
         let tl_sec_torque = R::select(ph[TL].active, tl_sec_torque_active, R::ZERO);
         let t81 = tl_angle + d.k66;
@@ -1484,26 +1366,21 @@ impl Arm {
             + p.bl_shoulder_ratio * y[ANGLE_SHOULDER];
         let bl_angular_velocity = p.bl_elbow_ratio * y[VELOCITY_ELBOW]
             + p.bl_shoulder_ratio * y[VELOCITY_SHOULDER];
-        let bl_activation = R::if_else(
-            ph[BL].active,
-            || ph[BL].base + ph[BL].amp * ((ph[BL].t0_s + t35) / ph[BL].tau_s).exp(),
-            || R::ZERO,
+        let bl_activation = ::lanes::branch!(
+            ph[BL].active, ph[BL].base + ph[BL].amp * ((ph[BL].t0_s + t35) / ph[BL]
+            .tau_s).exp(), R::ZERO
         );
         let bl_sec_stretch = bl_angle + y[CC_BL];
         let bl_sec_torque_active = bl_activation * d.bl_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[BL].active,
-                    || (bl_sec_stretch * d.bl_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[BL].active, (bl_sec_stretch * d.bl_k2sec).exp(), R::ONE
                 ));
         let t82 = p.elbow_flexion_sign * (-y[CC_BL] + d.k74) + d.k75;
         let t83 = p.bl_mmax_nm
             * (bl_activation
-                * (R::if_else(
-                    ph[BL].active,
-                    || (-(t82 / p.bl_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[BL].active, (- (t82 / p.bl_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.bl_mxsl_per_rad * t82));
         let bl_isometric_torque = R::splat(d.bl_mh_floor).max(t83);
         let bl_bh = p.bl_mvsh
@@ -1515,26 +1392,12 @@ impl Arm {
         let bl_lengthening_pole = d.mvml_minus_1
             * (bl_isometric_torque * d.bl_pole_shape);
         let t87 = p.lengthening_pole_fraction * bl_lengthening_pole;
-        let bl_cc_velocity = R::if_else(
-            ph[BL].active,
-            || R::if_else(
-                bl_sec_torque_active.lt(bl_isometric_torque),
-                || {
-                    bl_bh * (bl_isometric_torque - t84)
-                        / (t84 + p.bl_mvsh * bl_isometric_torque)
-                },
-                || R::if_else(
-                    t86.lt(t87),
-                    || -(t85 * (t86 / (bl_lengthening_pole - t86))),
-                    || {
-                        -(t85
-                            * (d.pole_continuation_0
-                                + (t86 - t87)
-                                    / (d.pole_continuation_1 * bl_lengthening_pole)))
-                    },
-                ),
-            ),
-            || -bl_angular_velocity,
+        let bl_cc_velocity = ::lanes::branch!(
+            ph[BL].active, ::lanes::branch!(bl_sec_torque_active.lt(bl_isometric_torque),
+            bl_bh * (bl_isometric_torque - t84) / (t84 + p.bl_mvsh *
+            bl_isometric_torque), ::lanes::branch!(t86.lt(t87), - (t85 * (t86 /
+            (bl_lengthening_pole - t86))), - (t85 * (d.pole_continuation_0 + (t86 - t87)
+            / (d.pole_continuation_1 * bl_lengthening_pole))))), - bl_angular_velocity
         );
         let bl_sec_torque = R::select(ph[BL].active, bl_sec_torque_active, R::ZERO);
         let t88 = bl_angle + d.k74;
@@ -1607,6 +1470,21 @@ impl Arm {
     where
         f64: Scalar<R>,
     {
+        self.jacobian_inline(t, y, ph, jac)
+    }
+    /// [`Arm::jacobian`], always inlined: for a kernel that compiles it at its own
+    /// instruction set (`lanes::Isa::run`).
+    #[inline(always)]
+    pub fn jacobian_inline<R: Real>(
+        &self,
+        t: R,
+        y: &[R; DIM],
+        ph: &Phases<R>,
+        jac: &mut [R; DIM * DIM],
+    )
+    where
+        f64: Scalar<R>,
+    {
         let (p, d) = (&self.p, &self.d);
         let t1 = y[VELOCITY_SHOULDER] + y[VELOCITY_ELBOW];
         let t2 = y[VELOCITY_WRIST] + t1;
@@ -1669,10 +1547,9 @@ impl Arm {
         let t54 = t7 * t34;
         let t55 = d.k12 * (p.hand_cm_from_proximal_m * (t50 - s8 * t47));
         let t56 = -t;
-        let se_activation = R::if_else(
-            ph[SE].active,
-            || ph[SE].base + ph[SE].amp * ((ph[SE].t0_s + t56) / ph[SE].tau_s).exp(),
-            || R::ZERO,
+        let se_activation = ::lanes::branch!(
+            ph[SE].active, ph[SE].base + ph[SE].amp * ((ph[SE].t0_s + t56) / ph[SE]
+            .tau_s).exp(), R::ZERO
         );
         let se_sec_stretch = y[CC_SE] - y[ANGLE_SHOULDER];
         let t57 = se_activation * d.se_k1sec;
@@ -1710,10 +1587,9 @@ impl Arm {
         let t79 = (-(t78 * d.se_k2pec)).exp();
         let se_pec_torque = d.se_k1pec * (-1.0 + t79) - p.se_pesl_nm_per_rad * t78;
         let se_torque = se_sec_torque + se_pec_torque;
-        let sf_activation = R::if_else(
-            ph[SF].active,
-            || ph[SF].base + ph[SF].amp * ((ph[SF].t0_s + t56) / ph[SF].tau_s).exp(),
-            || R::ZERO,
+        let sf_activation = ::lanes::branch!(
+            ph[SF].active, ph[SF].base + ph[SF].amp * ((ph[SF].t0_s + t56) / ph[SF]
+            .tau_s).exp(), R::ZERO
         );
         let sf_sec_stretch = y[ANGLE_SHOULDER] + y[CC_SF];
         let t80 = sf_activation * d.sf_k1sec;
@@ -1750,10 +1626,9 @@ impl Arm {
         let t101 = (t78 * d.sf_k2pec).exp();
         let sf_pec_torque = d.sf_k1pec * (-1.0 + t101) + p.sf_pesl_nm_per_rad * t78;
         let sf_torque = sf_sec_torque + sf_pec_torque;
-        let ee_activation = R::if_else(
-            ph[EE].active,
-            || ph[EE].base + ph[EE].amp * ((ph[EE].t0_s + t56) / ph[EE].tau_s).exp(),
-            || R::ZERO,
+        let ee_activation = ::lanes::branch!(
+            ph[EE].active, ph[EE].base + ph[EE].amp * ((ph[EE].t0_s + t56) / ph[EE]
+            .tau_s).exp(), R::ZERO
         );
         let ee_sec_stretch = y[CC_EE] - y[ANGLE_ELBOW];
         let t102 = ee_activation * d.ee_k1sec;
@@ -1792,10 +1667,9 @@ impl Arm {
         let t124 = (-(t123 * d.ee_k2pec)).exp();
         let ee_pec_torque = d.ee_k1pec * (-1.0 + t124) - p.ee_pesl_nm_per_rad * t123;
         let ee_torque = ee_sec_torque + ee_pec_torque;
-        let ef_activation = R::if_else(
-            ph[EF].active,
-            || ph[EF].base + ph[EF].amp * ((ph[EF].t0_s + t56) / ph[EF].tau_s).exp(),
-            || R::ZERO,
+        let ef_activation = ::lanes::branch!(
+            ph[EF].active, ph[EF].base + ph[EF].amp * ((ph[EF].t0_s + t56) / ph[EF]
+            .tau_s).exp(), R::ZERO
         );
         let ef_sec_stretch = y[ANGLE_ELBOW] + y[CC_EF];
         let t125 = ef_activation * d.ef_k1sec;
@@ -1833,10 +1707,9 @@ impl Arm {
         let t146 = (t123 * d.ef_k2pec).exp();
         let ef_pec_torque = d.ef_k1pec * (-1.0 + t146) + p.ef_pesl_nm_per_rad * t123;
         let ef_torque = ef_sec_torque + ef_pec_torque;
-        let wf_activation = R::if_else(
-            ph[WF].active,
-            || ph[WF].base + ph[WF].amp * ((ph[WF].t0_s + t56) / ph[WF].tau_s).exp(),
-            || R::ZERO,
+        let wf_activation = ::lanes::branch!(
+            ph[WF].active, ph[WF].base + ph[WF].amp * ((ph[WF].t0_s + t56) / ph[WF]
+            .tau_s).exp(), R::ZERO
         );
         let wf_sec_stretch = y[CC_WF] - y[ANGLE_WRIST];
         let t147 = wf_activation * d.wf_k1sec;
@@ -1875,10 +1748,9 @@ impl Arm {
         let t169 = (-(t168 * d.wf_k2pec)).exp();
         let wf_pec_torque = d.wf_k1pec * (-1.0 + t169) - p.wf_pesl_nm_per_rad * t168;
         let wf_torque = wf_sec_torque + wf_pec_torque;
-        let we_activation = R::if_else(
-            ph[WE].active,
-            || ph[WE].base + ph[WE].amp * ((ph[WE].t0_s + t56) / ph[WE].tau_s).exp(),
-            || R::ZERO,
+        let we_activation = ::lanes::branch!(
+            ph[WE].active, ph[WE].base + ph[WE].amp * ((ph[WE].t0_s + t56) / ph[WE]
+            .tau_s).exp(), R::ZERO
         );
         let we_sec_stretch = y[ANGLE_WRIST] + y[CC_WE];
         let t170 = we_activation * d.we_k1sec;
@@ -1918,10 +1790,9 @@ impl Arm {
         let we_torque = we_sec_torque + we_pec_torque;
         let tl_angle = p.tl_elbow_ratio * y[ANGLE_ELBOW]
             + p.tl_shoulder_ratio * y[ANGLE_SHOULDER];
-        let tl_activation = R::if_else(
-            ph[TL].active,
-            || ph[TL].base + ph[TL].amp * ((ph[TL].t0_s + t56) / ph[TL].tau_s).exp(),
-            || R::ZERO,
+        let tl_activation = ::lanes::branch!(
+            ph[TL].active, ph[TL].base + ph[TL].amp * ((ph[TL].t0_s + t56) / ph[TL]
+            .tau_s).exp(), R::ZERO
         );
         let tl_sec_stretch = y[CC_TL] - tl_angle;
         let t192 = tl_activation * d.tl_k1sec;
@@ -1962,10 +1833,9 @@ impl Arm {
         let tl_torque = tl_sec_torque + tl_pec_torque;
         let bl_angle = p.bl_elbow_ratio * y[ANGLE_ELBOW]
             + p.bl_shoulder_ratio * y[ANGLE_SHOULDER];
-        let bl_activation = R::if_else(
-            ph[BL].active,
-            || ph[BL].base + ph[BL].amp * ((ph[BL].t0_s + t56) / ph[BL].tau_s).exp(),
-            || R::ZERO,
+        let bl_activation = ::lanes::branch!(
+            ph[BL].active, ph[BL].base + ph[BL].amp * ((ph[BL].t0_s + t56) / ph[BL]
+            .tau_s).exp(), R::ZERO
         );
         let bl_sec_stretch = bl_angle + y[CC_BL];
         let t215 = bl_activation * d.bl_k1sec;
@@ -2036,15 +1906,15 @@ impl Arm {
         let elbow_acceleration = t243 * t246 - t244 * wrist_acceleration;
         let shoulder_acceleration = t238 * t239 - t240 * elbow_acceleration
             - t241 * wrist_acceleration;
-        let t247 = t215 * R::if_else(ph[BL].active, || t216 * d.k80, || R::ZERO);
+        let t247 = t215 * ::lanes::branch!(ph[BL].active, t216 * d.k80, R::ZERO);
         let t248 = R::select(ph[BL].active, t247, R::ZERO)
             + (d.bl_k1pec * (t237 * d.k81) + d.k82);
-        let t249 = t192 * R::if_else(ph[TL].active, || -(t193 * d.k83), || R::ZERO);
+        let t249 = t192 * ::lanes::branch!(ph[TL].active, - (t193 * d.k83), R::ZERO);
         let t250 = R::select(ph[TL].active, t249, R::ZERO)
             + (-(d.tl_k1pec * (t214 * d.k84)) + d.k85);
         let t251 = d.se_k2sec * t58;
-        let t252 = t57 * R::if_else(ph[SE].active, || -t251, || R::ZERO);
-        let t253 = t80 * R::if_else(ph[SF].active, || d.sf_k2sec * t81, || R::ZERO);
+        let t252 = t57 * ::lanes::branch!(ph[SE].active, - t251, R::ZERO);
+        let t253 = t80 * ::lanes::branch!(ph[SF].active, d.sf_k2sec * t81, R::ZERO);
         let t254 = R::select(ph[SF].active, t253, R::ZERO);
         let t255 = -(d.k12 * (p.forearm_length_m * t48));
         let t256 = d.k12 * (p.hand_cm_from_proximal_m * (t50 + s8 * (-t45 - t46)));
@@ -2066,10 +1936,10 @@ impl Arm {
         let t265 = R::select(t87, R::ZERO, t253);
         let t266 = R::select(t199, R::ZERO, t249);
         let t267 = R::select(t222, R::ZERO, t247);
-        let t268 = t215 * R::if_else(ph[BL].active, || t216 * d.k87, || R::ZERO);
+        let t268 = t215 * ::lanes::branch!(ph[BL].active, t216 * d.k87, R::ZERO);
         let t269 = R::select(ph[BL].active, t268, R::ZERO)
             + (d.bl_k1pec * (t237 * d.k88) + d.k89);
-        let t270 = t192 * R::if_else(ph[TL].active, || -(t193 * d.k90), || R::ZERO);
+        let t270 = t192 * ::lanes::branch!(ph[TL].active, - (t193 * d.k90), R::ZERO);
         let t271 = R::select(ph[TL].active, t270, R::ZERO)
             + (-(d.tl_k1pec * (t214 * d.k91)) + d.k92);
         let t272 = -t35;
@@ -2078,8 +1948,8 @@ impl Arm {
         let t275 = t23 * t35;
         let t276 = -t16 - t15 + t272;
         let t277 = d.ee_k2sec * t103;
-        let t278 = t102 * R::if_else(ph[EE].active, || -t277, || R::ZERO);
-        let t279 = t125 * R::if_else(ph[EF].active, || d.ef_k2sec * t126, || R::ZERO);
+        let t278 = t102 * ::lanes::branch!(ph[EE].active, - t277, R::ZERO);
+        let t279 = t125 * ::lanes::branch!(ph[EF].active, d.ef_k2sec * t126, R::ZERO);
         let t280 = R::select(ph[EF].active, t279, R::ZERO);
         let t281 = -t275;
         let t282 = t19 * t35;
@@ -2112,8 +1982,8 @@ impl Arm {
         let t297 = t272 - t13;
         let t298 = t13 * t25;
         let t299 = d.wf_k2sec * t148;
-        let t300 = t147 * R::if_else(ph[WF].active, || -t299, || R::ZERO);
-        let t301 = t170 * R::if_else(ph[WE].active, || d.we_k2sec * t171, || R::ZERO);
+        let t300 = t147 * ::lanes::branch!(ph[WF].active, - t299, R::ZERO);
+        let t301 = t170 * ::lanes::branch!(ph[WE].active, d.we_k2sec * t171, R::ZERO);
         let t302 = R::select(ph[WE].active, t301, R::ZERO);
         let t303 = t22 + t284;
         let t304 = t284 + t21;
@@ -2176,18 +2046,9 @@ impl Arm {
         let t336 = t240 * t335;
         let t337 = t245 * (t244 * t336 - t241 * t335);
         let t338 = -(t243 * t336) - t244 * t337;
-        let t339 = R::if_else(
-            t63,
-            || R::ZERO,
-            || {
-                p.se_mmax_nm
-                    * (se_activation
-                        * (R::if_else(
-                            ph[SE].active,
-                            || -2.0 * (t61 * (t60 * d.k100)),
-                            || R::ZERO,
-                        ) + d.k101))
-            },
+        let t339 = ::lanes::branch!(
+            t63, R::ZERO, p.se_mmax_nm * (se_activation * (::lanes::branch!(ph[SE]
+            .active, - 2.0 * (t61 * (t60 * d.k100)), R::ZERO) + d.k101))
         );
         let t340 = p.se_mvsh * (p.se_mvvm_rad_s * (p.mver * (t339 / p.se_mmax_nm)));
         let t341 = R::select(t64, R::ZERO, t334);
@@ -2197,18 +2058,9 @@ impl Arm {
         let t345 = t240 * t254;
         let t346 = t245 * (t241 * t254 - t244 * t345);
         let t347 = t243 * t345 - t244 * t346;
-        let t348 = R::if_else(
-            t86,
-            || R::ZERO,
-            || {
-                p.sf_mmax_nm
-                    * (sf_activation
-                        * (R::if_else(
-                            ph[SF].active,
-                            || -2.0 * (t84 * (t83 * d.k102)),
-                            || R::ZERO,
-                        ) + d.k103))
-            },
+        let t348 = ::lanes::branch!(
+            t86, R::ZERO, p.sf_mmax_nm * (sf_activation * (::lanes::branch!(ph[SF]
+            .active, - 2.0 * (t84 * (t83 * d.k102)), R::ZERO) + d.k103))
         );
         let t349 = p.sf_mvsh * (p.sf_mvvm_rad_s * (p.mver * (t348 / p.sf_mmax_nm)));
         let t350 = p.mvshl * t349;
@@ -2218,18 +2070,9 @@ impl Arm {
         let t354 = R::select(ph[EE].active, t353, R::ZERO);
         let t355 = t245 * (t244 * t354);
         let t356 = t243 * t354 + t244 * t355;
-        let t357 = R::if_else(
-            t108,
-            || R::ZERO,
-            || {
-                p.ee_mmax_nm
-                    * (ee_activation
-                        * (R::if_else(
-                            ph[EE].active,
-                            || -2.0 * (t106 * (t105 * d.k104)),
-                            || R::ZERO,
-                        ) + d.k105))
-            },
+        let t357 = ::lanes::branch!(
+            t108, R::ZERO, p.ee_mmax_nm * (ee_activation * (::lanes::branch!(ph[EE]
+            .active, - 2.0 * (t106 * (t105 * d.k104)), R::ZERO) + d.k105))
         );
         let t358 = p.ee_mvsh * (p.ee_mvvm_rad_s * (p.mver * (t357 / p.ee_mmax_nm)));
         let t359 = R::select(t109, R::ZERO, t353);
@@ -2238,18 +2081,9 @@ impl Arm {
         let t362 = d.mvml_minus_1 * (d.ee_pole_shape * t357);
         let t363 = t245 * (t244 * t280);
         let t364 = -(t243 * t280) - t244 * t363;
-        let t365 = R::if_else(
-            t131,
-            || R::ZERO,
-            || {
-                p.ef_mmax_nm
-                    * (ef_activation
-                        * (R::if_else(
-                            ph[EF].active,
-                            || -2.0 * (t129 * (t128 * d.k106)),
-                            || R::ZERO,
-                        ) + d.k107))
-            },
+        let t365 = ::lanes::branch!(
+            t131, R::ZERO, p.ef_mmax_nm * (ef_activation * (::lanes::branch!(ph[EF]
+            .active, - 2.0 * (t129 * (t128 * d.k106)), R::ZERO) + d.k107))
         );
         let t366 = p.ef_mvsh * (p.ef_mvvm_rad_s * (p.mver * (t365 / p.ef_mmax_nm)));
         let t367 = p.mvshl * t366;
@@ -2258,18 +2092,9 @@ impl Arm {
         let t370 = t147 * R::select(ph[WF].active, t299, R::ZERO);
         let t371 = t245 * R::select(ph[WF].active, t370, R::ZERO);
         let t372 = t244 * t371;
-        let t373 = R::if_else(
-            t153,
-            || R::ZERO,
-            || {
-                p.wf_mmax_nm
-                    * (wf_activation
-                        * (R::if_else(
-                            ph[WF].active,
-                            || -2.0 * (t151 * (t150 * d.k108)),
-                            || R::ZERO,
-                        ) + d.k109))
-            },
+        let t373 = ::lanes::branch!(
+            t153, R::ZERO, p.wf_mmax_nm * (wf_activation * (::lanes::branch!(ph[WF]
+            .active, - 2.0 * (t151 * (t150 * d.k108)), R::ZERO) + d.k109))
         );
         let t374 = p.wf_mvsh * (p.wf_mvvm_rad_s * (p.mver * (t373 / p.wf_mmax_nm)));
         let t375 = R::select(t154, R::ZERO, t370);
@@ -2278,65 +2103,38 @@ impl Arm {
         let t378 = d.mvml_minus_1 * (d.wf_pole_shape * t373);
         let t379 = t245 * t302;
         let t380 = t244 * t379;
-        let t381 = R::if_else(
-            t176,
-            || R::ZERO,
-            || {
-                p.we_mmax_nm
-                    * (we_activation
-                        * (R::if_else(
-                            ph[WE].active,
-                            || -2.0 * (t174 * (t173 * d.k110)),
-                            || R::ZERO,
-                        ) + d.k111))
-            },
+        let t381 = ::lanes::branch!(
+            t176, R::ZERO, p.we_mmax_nm * (we_activation * (::lanes::branch!(ph[WE]
+            .active, - 2.0 * (t174 * (t173 * d.k110)), R::ZERO) + d.k111))
         );
         let t382 = p.we_mvsh * (p.we_mvvm_rad_s * (p.mver * (t381 / p.we_mmax_nm)));
         let t383 = p.mvshl * t382;
         let t384 = t301 - t381;
         let t385 = d.mvml_minus_1 * (d.we_pole_shape * t381);
-        let t386 = t192 * R::if_else(ph[TL].active, || d.tl_k2sec * t193, || R::ZERO);
+        let t386 = t192 * ::lanes::branch!(ph[TL].active, d.tl_k2sec * t193, R::ZERO);
         let t387 = R::select(ph[TL].active, t386, R::ZERO);
         let t388 = p.tl_shoulder_ratio * t387;
         let t389 = p.tl_elbow_ratio * t387 - t240 * t388;
         let t390 = t245 * (-(t241 * t388) - t244 * t389);
         let t391 = t243 * t389 - t244 * t390;
-        let t392 = R::if_else(
-            t198,
-            || R::ZERO,
-            || {
-                p.tl_mmax_nm
-                    * (tl_activation
-                        * (R::if_else(
-                            ph[TL].active,
-                            || -2.0 * (t196 * (t195 * d.k112)),
-                            || R::ZERO,
-                        ) + d.k113))
-            },
+        let t392 = ::lanes::branch!(
+            t198, R::ZERO, p.tl_mmax_nm * (tl_activation * (::lanes::branch!(ph[TL]
+            .active, - 2.0 * (t196 * (t195 * d.k112)), R::ZERO) + d.k113))
         );
         let t393 = p.tl_mvsh * (p.tl_mvvm_rad_s * (p.mver * (t392 / p.tl_mmax_nm)));
         let t394 = R::select(t199, R::ZERO, t386);
         let t395 = p.mvshl * t393;
         let t396 = t386 - t392;
         let t397 = d.mvml_minus_1 * (d.tl_pole_shape * t392);
-        let t398 = t215 * R::if_else(ph[BL].active, || d.bl_k2sec * t216, || R::ZERO);
+        let t398 = t215 * ::lanes::branch!(ph[BL].active, d.bl_k2sec * t216, R::ZERO);
         let t399 = R::select(ph[BL].active, t398, R::ZERO);
         let t400 = p.bl_shoulder_ratio * t399;
         let t401 = t240 * t400 - p.bl_elbow_ratio * t399;
         let t402 = t245 * (t241 * t400 - t244 * t401);
         let t403 = t243 * t401 - t244 * t402;
-        let t404 = R::if_else(
-            t221,
-            || R::ZERO,
-            || {
-                p.bl_mmax_nm
-                    * (bl_activation
-                        * (R::if_else(
-                            ph[BL].active,
-                            || -2.0 * (t219 * (t218 * d.k114)),
-                            || R::ZERO,
-                        ) + d.k115))
-            },
+        let t404 = ::lanes::branch!(
+            t221, R::ZERO, p.bl_mmax_nm * (bl_activation * (::lanes::branch!(ph[BL]
+            .active, - 2.0 * (t219 * (t218 * d.k114)), R::ZERO) + d.k115))
         );
         let t405 = p.bl_mvsh * (p.bl_mvvm_rad_s * (p.mver * (t404 / p.bl_mmax_nm)));
         let t406 = R::select(t222, R::ZERO, t398);
@@ -2347,143 +2145,63 @@ impl Arm {
             - t241 * t262;
         jac[JAC_VELOCITY_ELBOW_BY_ANGLE_SHOULDER] = t263;
         jac[JAC_VELOCITY_WRIST_BY_ANGLE_SHOULDER] = t262;
-        jac[JAC_CC_SE_BY_ANGLE_SHOULDER] = R::if_else(
-            ph[SE].active,
-            || R::if_else(
-                t77,
-                || -(se_bh * t264) / t67 - t68 * (t264 / t67),
-                || R::if_else(
-                    t76,
-                    || -(t69 * (t252 / t71 - t72 * (-t252 / t71))),
-                    || -(t69 * (t252 / t74)),
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_SE_BY_ANGLE_SHOULDER] = ::lanes::branch!(
+            ph[SE].active, ::lanes::branch!(t77, - (se_bh * t264) / t67 - t68 * (t264 /
+            t67), ::lanes::branch!(t76, - (t69 * (t252 / t71 - t72 * (- t252 / t71))), -
+            (t69 * (t252 / t74)))), R::ZERO
         );
-        jac[JAC_CC_SF_BY_ANGLE_SHOULDER] = R::if_else(
-            ph[SF].active,
-            || R::if_else(
-                t100,
-                || -(sf_bh * t265) / t90 - t91 * (t265 / t90),
-                || R::if_else(
-                    t99,
-                    || -(t92 * (t253 / t94 - t95 * (-t253 / t94))),
-                    || -(t92 * (t253 / t97)),
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_SF_BY_ANGLE_SHOULDER] = ::lanes::branch!(
+            ph[SF].active, ::lanes::branch!(t100, - (sf_bh * t265) / t90 - t91 * (t265 /
+            t90), ::lanes::branch!(t99, - (t92 * (t253 / t94 - t95 * (- t253 / t94))), -
+            (t92 * (t253 / t97)))), R::ZERO
         );
-        jac[JAC_CC_TL_BY_ANGLE_SHOULDER] = R::if_else(
-            ph[TL].active,
-            || R::if_else(
-                t212,
-                || -(tl_bh * t266) / t202 - t203 * (t266 / t202),
-                || R::if_else(
-                    t211,
-                    || -(t204 * (t249 / t206 - t207 * (-t249 / t206))),
-                    || -(t204 * (t249 / t209)),
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_TL_BY_ANGLE_SHOULDER] = ::lanes::branch!(
+            ph[TL].active, ::lanes::branch!(t212, - (tl_bh * t266) / t202 - t203 * (t266
+            / t202), ::lanes::branch!(t211, - (t204 * (t249 / t206 - t207 * (- t249 /
+            t206))), - (t204 * (t249 / t209)))), R::ZERO
         );
-        jac[JAC_CC_BL_BY_ANGLE_SHOULDER] = R::if_else(
-            ph[BL].active,
-            || R::if_else(
-                t235,
-                || -(bl_bh * t267) / t225 - t226 * (t267 / t225),
-                || R::if_else(
-                    t234,
-                    || -(t227 * (t247 / t229 - t230 * (-t247 / t229))),
-                    || -(t227 * (t247 / t232)),
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_BL_BY_ANGLE_SHOULDER] = ::lanes::branch!(
+            ph[BL].active, ::lanes::branch!(t235, - (bl_bh * t267) / t225 - t226 * (t267
+            / t225), ::lanes::branch!(t234, - (t227 * (t247 / t229 - t230 * (- t247 /
+            t229))), - (t227 * (t247 / t232)))), R::ZERO
         );
         jac[JAC_VELOCITY_SHOULDER_BY_ANGLE_ELBOW] = t239 * t287 - t240 * t290
             - t241 * t289;
         jac[JAC_VELOCITY_ELBOW_BY_ANGLE_ELBOW] = t290;
         jac[JAC_VELOCITY_WRIST_BY_ANGLE_ELBOW] = t289;
-        jac[JAC_CC_EE_BY_ANGLE_ELBOW] = R::if_else(
-            ph[EE].active,
-            || R::if_else(
-                t122,
-                || -(ee_bh * t291) / t112 - t113 * (t291 / t112),
-                || R::if_else(
-                    t121,
-                    || -(t114 * (t278 / t116 - t117 * (-t278 / t116))),
-                    || -(t114 * (t278 / t119)),
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_EE_BY_ANGLE_ELBOW] = ::lanes::branch!(
+            ph[EE].active, ::lanes::branch!(t122, - (ee_bh * t291) / t112 - t113 * (t291
+            / t112), ::lanes::branch!(t121, - (t114 * (t278 / t116 - t117 * (- t278 /
+            t116))), - (t114 * (t278 / t119)))), R::ZERO
         );
-        jac[JAC_CC_EF_BY_ANGLE_ELBOW] = R::if_else(
-            ph[EF].active,
-            || R::if_else(
-                t145,
-                || -(ef_bh * t292) / t135 - t136 * (t292 / t135),
-                || R::if_else(
-                    t144,
-                    || -(t137 * (t279 / t139 - t140 * (-t279 / t139))),
-                    || -(t137 * (t279 / t142)),
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_EF_BY_ANGLE_ELBOW] = ::lanes::branch!(
+            ph[EF].active, ::lanes::branch!(t145, - (ef_bh * t292) / t135 - t136 * (t292
+            / t135), ::lanes::branch!(t144, - (t137 * (t279 / t139 - t140 * (- t279 /
+            t139))), - (t137 * (t279 / t142)))), R::ZERO
         );
-        jac[JAC_CC_TL_BY_ANGLE_ELBOW] = R::if_else(
-            ph[TL].active,
-            || R::if_else(
-                t212,
-                || -(tl_bh * t293) / t202 - t203 * (t293 / t202),
-                || R::if_else(
-                    t211,
-                    || -(t204 * (t270 / t206 - t207 * (-t270 / t206))),
-                    || -(t204 * (t270 / t209)),
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_TL_BY_ANGLE_ELBOW] = ::lanes::branch!(
+            ph[TL].active, ::lanes::branch!(t212, - (tl_bh * t293) / t202 - t203 * (t293
+            / t202), ::lanes::branch!(t211, - (t204 * (t270 / t206 - t207 * (- t270 /
+            t206))), - (t204 * (t270 / t209)))), R::ZERO
         );
-        jac[JAC_CC_BL_BY_ANGLE_ELBOW] = R::if_else(
-            ph[BL].active,
-            || R::if_else(
-                t235,
-                || -(bl_bh * t294) / t225 - t226 * (t294 / t225),
-                || R::if_else(
-                    t234,
-                    || -(t227 * (t268 / t229 - t230 * (-t268 / t229))),
-                    || -(t227 * (t268 / t232)),
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_BL_BY_ANGLE_ELBOW] = ::lanes::branch!(
+            ph[BL].active, ::lanes::branch!(t235, - (bl_bh * t294) / t225 - t226 * (t294
+            / t225), ::lanes::branch!(t234, - (t227 * (t268 / t229 - t230 * (- t268 /
+            t229))), - (t227 * (t268 / t232)))), R::ZERO
         );
         jac[JAC_VELOCITY_SHOULDER_BY_ANGLE_WRIST] = t239 * t305 - t240 * t309
             - t241 * t308;
         jac[JAC_VELOCITY_ELBOW_BY_ANGLE_WRIST] = t309;
         jac[JAC_VELOCITY_WRIST_BY_ANGLE_WRIST] = t308;
-        jac[JAC_CC_WF_BY_ANGLE_WRIST] = R::if_else(
-            ph[WF].active,
-            || R::if_else(
-                t167,
-                || -(wf_bh * t310) / t157 - t158 * (t310 / t157),
-                || R::if_else(
-                    t166,
-                    || -(t159 * (t300 / t161 - t162 * (-t300 / t161))),
-                    || -(t159 * (t300 / t164)),
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_WF_BY_ANGLE_WRIST] = ::lanes::branch!(
+            ph[WF].active, ::lanes::branch!(t167, - (wf_bh * t310) / t157 - t158 * (t310
+            / t157), ::lanes::branch!(t166, - (t159 * (t300 / t161 - t162 * (- t300 /
+            t161))), - (t159 * (t300 / t164)))), R::ZERO
         );
-        jac[JAC_CC_WE_BY_ANGLE_WRIST] = R::if_else(
-            ph[WE].active,
-            || R::if_else(
-                t190,
-                || -(we_bh * t311) / t180 - t181 * (t311 / t180),
-                || R::if_else(
-                    t189,
-                    || -(t182 * (t301 / t184 - t185 * (-t301 / t184))),
-                    || -(t182 * (t301 / t187)),
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_WE_BY_ANGLE_WRIST] = ::lanes::branch!(
+            ph[WE].active, ::lanes::branch!(t190, - (we_bh * t311) / t180 - t181 * (t311
+            / t180), ::lanes::branch!(t189, - (t182 * (t301 / t184 - t185 * (- t301 /
+            t184))), - (t182 * (t301 / t187)))), R::ZERO
         );
         jac[JAC_ANGLE_SHOULDER_BY_VELOCITY_SHOULDER] = R::ONE;
         jac[JAC_VELOCITY_SHOULDER_BY_VELOCITY_SHOULDER] = t239 * t312 - t240 * t321
@@ -2541,217 +2259,110 @@ impl Arm {
         jac[JAC_VELOCITY_SHOULDER_BY_CC_SE] = t239 * t335 - t240 * t338 - t241 * t337;
         jac[JAC_VELOCITY_ELBOW_BY_CC_SE] = t338;
         jac[JAC_VELOCITY_WRIST_BY_CC_SE] = t337;
-        jac[JAC_CC_SE_BY_CC_SE] = R::if_else(
-            ph[SE].active,
-            || R::if_else(
-                t77,
-                || {
-                    (t66 * t340 + se_bh * (t339 - t341)) / t67
-                        - t68 * ((t341 + p.se_mvsh * t339) / t67)
-                },
-                || R::if_else(
-                    t76,
-                    || -(t72 * t342 + t69 * (t343 / t71 - t72 * ((t344 - t343) / t71))),
-                    || {
-                        -((d.pole_continuation_0 + t75) * t342
-                            + t69
-                                * ((t343 - p.lengthening_pole_fraction * t344) / t74
-                                    - t75 * (d.pole_continuation_1 * t344 / t74)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_SE_BY_CC_SE] = ::lanes::branch!(
+            ph[SE].active, ::lanes::branch!(t77, (t66 * t340 + se_bh * (t339 - t341)) /
+            t67 - t68 * ((t341 + p.se_mvsh * t339) / t67), ::lanes::branch!(t76, - (t72 *
+            t342 + t69 * (t343 / t71 - t72 * ((t344 - t343) / t71))), - ((d
+            .pole_continuation_0 + t75) * t342 + t69 * ((t343 - p
+            .lengthening_pole_fraction * t344) / t74 - t75 * (d.pole_continuation_1 *
+            t344 / t74))))), R::ZERO
         );
         jac[JAC_VELOCITY_SHOULDER_BY_CC_SF] = -(t239 * t254) - t240 * t347 - t241 * t346;
         jac[JAC_VELOCITY_ELBOW_BY_CC_SF] = t347;
         jac[JAC_VELOCITY_WRIST_BY_CC_SF] = t346;
-        jac[JAC_CC_SF_BY_CC_SF] = R::if_else(
-            ph[SF].active,
-            || R::if_else(
-                t100,
-                || {
-                    (t89 * t349 + sf_bh * (t348 - t265)) / t90
-                        - t91 * ((t265 + p.sf_mvsh * t348) / t90)
-                },
-                || R::if_else(
-                    t99,
-                    || -(t95 * t350 + t92 * (t351 / t94 - t95 * ((t352 - t351) / t94))),
-                    || {
-                        -((d.pole_continuation_0 + t98) * t350
-                            + t92
-                                * ((t351 - p.lengthening_pole_fraction * t352) / t97
-                                    - t98 * (d.pole_continuation_1 * t352 / t97)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_SF_BY_CC_SF] = ::lanes::branch!(
+            ph[SF].active, ::lanes::branch!(t100, (t89 * t349 + sf_bh * (t348 - t265)) /
+            t90 - t91 * ((t265 + p.sf_mvsh * t348) / t90), ::lanes::branch!(t99, - (t95 *
+            t350 + t92 * (t351 / t94 - t95 * ((t352 - t351) / t94))), - ((d
+            .pole_continuation_0 + t98) * t350 + t92 * ((t351 - p
+            .lengthening_pole_fraction * t352) / t97 - t98 * (d.pole_continuation_1 *
+            t352 / t97))))), R::ZERO
         );
         jac[JAC_VELOCITY_SHOULDER_BY_CC_EE] = t241 * t355 - t240 * t356;
         jac[JAC_VELOCITY_ELBOW_BY_CC_EE] = t356;
         jac[JAC_VELOCITY_WRIST_BY_CC_EE] = -t355;
-        jac[JAC_CC_EE_BY_CC_EE] = R::if_else(
-            ph[EE].active,
-            || R::if_else(
-                t122,
-                || {
-                    (t111 * t358 + ee_bh * (t357 - t359)) / t112
-                        - t113 * ((t359 + p.ee_mvsh * t357) / t112)
-                },
-                || R::if_else(
-                    t121,
-                    || {
-                        -(t117 * t360
-                            + t114 * (t361 / t116 - t117 * ((t362 - t361) / t116)))
-                    },
-                    || {
-                        -((d.pole_continuation_0 + t120) * t360
-                            + t114
-                                * ((t361 - p.lengthening_pole_fraction * t362) / t119
-                                    - t120 * (d.pole_continuation_1 * t362 / t119)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_EE_BY_CC_EE] = ::lanes::branch!(
+            ph[EE].active, ::lanes::branch!(t122, (t111 * t358 + ee_bh * (t357 - t359)) /
+            t112 - t113 * ((t359 + p.ee_mvsh * t357) / t112), ::lanes::branch!(t121, -
+            (t117 * t360 + t114 * (t361 / t116 - t117 * ((t362 - t361) / t116))), - ((d
+            .pole_continuation_0 + t120) * t360 + t114 * ((t361 - p
+            .lengthening_pole_fraction * t362) / t119 - t120 * (d.pole_continuation_1 *
+            t362 / t119))))), R::ZERO
         );
         jac[JAC_VELOCITY_SHOULDER_BY_CC_EF] = -(t240 * t364) - t241 * t363;
         jac[JAC_VELOCITY_ELBOW_BY_CC_EF] = t364;
         jac[JAC_VELOCITY_WRIST_BY_CC_EF] = t363;
-        jac[JAC_CC_EF_BY_CC_EF] = R::if_else(
-            ph[EF].active,
-            || R::if_else(
-                t145,
-                || {
-                    (t134 * t366 + ef_bh * (t365 - t292)) / t135
-                        - t136 * ((t292 + p.ef_mvsh * t365) / t135)
-                },
-                || R::if_else(
-                    t144,
-                    || {
-                        -(t140 * t367
-                            + t137 * (t368 / t139 - t140 * ((t369 - t368) / t139)))
-                    },
-                    || {
-                        -((d.pole_continuation_0 + t143) * t367
-                            + t137
-                                * ((t368 - p.lengthening_pole_fraction * t369) / t142
-                                    - t143 * (d.pole_continuation_1 * t369 / t142)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_EF_BY_CC_EF] = ::lanes::branch!(
+            ph[EF].active, ::lanes::branch!(t145, (t134 * t366 + ef_bh * (t365 - t292)) /
+            t135 - t136 * ((t292 + p.ef_mvsh * t365) / t135), ::lanes::branch!(t144, -
+            (t140 * t367 + t137 * (t368 / t139 - t140 * ((t369 - t368) / t139))), - ((d
+            .pole_continuation_0 + t143) * t367 + t137 * ((t368 - p
+            .lengthening_pole_fraction * t369) / t142 - t143 * (d.pole_continuation_1 *
+            t369 / t142))))), R::ZERO
         );
         jac[JAC_VELOCITY_SHOULDER_BY_CC_WF] = t240 * t372 - t241 * t371;
         jac[JAC_VELOCITY_ELBOW_BY_CC_WF] = -t372;
         jac[JAC_VELOCITY_WRIST_BY_CC_WF] = t371;
-        jac[JAC_CC_WF_BY_CC_WF] = R::if_else(
-            ph[WF].active,
-            || R::if_else(
-                t167,
-                || {
-                    (t156 * t374 + wf_bh * (t373 - t375)) / t157
-                        - t158 * ((t375 + p.wf_mvsh * t373) / t157)
-                },
-                || R::if_else(
-                    t166,
-                    || {
-                        -(t162 * t376
-                            + t159 * (t377 / t161 - t162 * ((t378 - t377) / t161)))
-                    },
-                    || {
-                        -((d.pole_continuation_0 + t165) * t376
-                            + t159
-                                * ((t377 - p.lengthening_pole_fraction * t378) / t164
-                                    - t165 * (d.pole_continuation_1 * t378 / t164)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_WF_BY_CC_WF] = ::lanes::branch!(
+            ph[WF].active, ::lanes::branch!(t167, (t156 * t374 + wf_bh * (t373 - t375)) /
+            t157 - t158 * ((t375 + p.wf_mvsh * t373) / t157), ::lanes::branch!(t166, -
+            (t162 * t376 + t159 * (t377 / t161 - t162 * ((t378 - t377) / t161))), - ((d
+            .pole_continuation_0 + t165) * t376 + t159 * ((t377 - p
+            .lengthening_pole_fraction * t378) / t164 - t165 * (d.pole_continuation_1 *
+            t378 / t164))))), R::ZERO
         );
         jac[JAC_VELOCITY_SHOULDER_BY_CC_WE] = t241 * t379 - t240 * t380;
         jac[JAC_VELOCITY_ELBOW_BY_CC_WE] = t380;
         jac[JAC_VELOCITY_WRIST_BY_CC_WE] = -t379;
-        jac[JAC_CC_WE_BY_CC_WE] = R::if_else(
-            ph[WE].active,
-            || R::if_else(
-                t190,
-                || {
-                    (t179 * t382 + we_bh * (t381 - t311)) / t180
-                        - t181 * ((t311 + p.we_mvsh * t381) / t180)
-                },
-                || R::if_else(
-                    t189,
-                    || {
-                        -(t185 * t383
-                            + t182 * (t384 / t184 - t185 * ((t385 - t384) / t184)))
-                    },
-                    || {
-                        -((d.pole_continuation_0 + t188) * t383
-                            + t182
-                                * ((t384 - p.lengthening_pole_fraction * t385) / t187
-                                    - t188 * (d.pole_continuation_1 * t385 / t187)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_WE_BY_CC_WE] = ::lanes::branch!(
+            ph[WE].active, ::lanes::branch!(t190, (t179 * t382 + we_bh * (t381 - t311)) /
+            t180 - t181 * ((t311 + p.we_mvsh * t381) / t180), ::lanes::branch!(t189, -
+            (t185 * t383 + t182 * (t384 / t184 - t185 * ((t385 - t384) / t184))), - ((d
+            .pole_continuation_0 + t188) * t383 + t182 * ((t384 - p
+            .lengthening_pole_fraction * t385) / t187 - t188 * (d.pole_continuation_1 *
+            t385 / t187))))), R::ZERO
         );
         jac[JAC_VELOCITY_SHOULDER_BY_CC_TL] = t239 * t388 - t240 * t391 - t241 * t390;
         jac[JAC_VELOCITY_ELBOW_BY_CC_TL] = t391;
         jac[JAC_VELOCITY_WRIST_BY_CC_TL] = t390;
-        jac[JAC_CC_TL_BY_CC_TL] = R::if_else(
-            ph[TL].active,
-            || R::if_else(
-                t212,
-                || {
-                    (t201 * t393 + tl_bh * (t392 - t394)) / t202
-                        - t203 * ((t394 + p.tl_mvsh * t392) / t202)
-                },
-                || R::if_else(
-                    t211,
-                    || {
-                        -(t207 * t395
-                            + t204 * (t396 / t206 - t207 * ((t397 - t396) / t206)))
-                    },
-                    || {
-                        -((d.pole_continuation_0 + t210) * t395
-                            + t204
-                                * ((t396 - p.lengthening_pole_fraction * t397) / t209
-                                    - t210 * (d.pole_continuation_1 * t397 / t209)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_TL_BY_CC_TL] = ::lanes::branch!(
+            ph[TL].active, ::lanes::branch!(t212, (t201 * t393 + tl_bh * (t392 - t394)) /
+            t202 - t203 * ((t394 + p.tl_mvsh * t392) / t202), ::lanes::branch!(t211, -
+            (t207 * t395 + t204 * (t396 / t206 - t207 * ((t397 - t396) / t206))), - ((d
+            .pole_continuation_0 + t210) * t395 + t204 * ((t396 - p
+            .lengthening_pole_fraction * t397) / t209 - t210 * (d.pole_continuation_1 *
+            t397 / t209))))), R::ZERO
         );
         jac[JAC_VELOCITY_SHOULDER_BY_CC_BL] = -(t239 * t400) - t240 * t403 - t241 * t402;
         jac[JAC_VELOCITY_ELBOW_BY_CC_BL] = t403;
         jac[JAC_VELOCITY_WRIST_BY_CC_BL] = t402;
-        jac[JAC_CC_BL_BY_CC_BL] = R::if_else(
-            ph[BL].active,
-            || R::if_else(
-                t235,
-                || {
-                    (t224 * t405 + bl_bh * (t404 - t406)) / t225
-                        - t226 * ((t406 + p.bl_mvsh * t404) / t225)
-                },
-                || R::if_else(
-                    t234,
-                    || {
-                        -(t230 * t407
-                            + t227 * (t408 / t229 - t230 * ((t409 - t408) / t229)))
-                    },
-                    || {
-                        -((d.pole_continuation_0 + t233) * t407
-                            + t227
-                                * ((t408 - p.lengthening_pole_fraction * t409) / t232
-                                    - t233 * (d.pole_continuation_1 * t409 / t232)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        jac[JAC_CC_BL_BY_CC_BL] = ::lanes::branch!(
+            ph[BL].active, ::lanes::branch!(t235, (t224 * t405 + bl_bh * (t404 - t406)) /
+            t225 - t226 * ((t406 + p.bl_mvsh * t404) / t225), ::lanes::branch!(t234, -
+            (t230 * t407 + t227 * (t408 / t229 - t230 * ((t409 - t408) / t229))), - ((d
+            .pole_continuation_0 + t233) * t407 + t227 * ((t408 - p
+            .lengthening_pole_fraction * t409) / t232 - t233 * (d.pole_continuation_1 *
+            t409 / t232))))), R::ZERO
         );
     }
     /// ∂f/∂t. Only the non-zeros are written: `dfdt` must arrive zeroed.
     #[inline]
     pub fn time_derivative<R: Real>(
+        &self,
+        t: R,
+        y: &[R; DIM],
+        ph: &Phases<R>,
+        dfdt: &mut [R; DIM],
+    )
+    where
+        f64: Scalar<R>,
+    {
+        self.time_derivative_inline(t, y, ph, dfdt)
+    }
+    /// [`Arm::time_derivative`], always inlined: for a kernel that compiles it at its own
+    /// instruction set (`lanes::Isa::run`).
+    #[inline(always)]
+    pub fn time_derivative_inline<R: Real>(
         &self,
         t: R,
         y: &[R; DIM],
@@ -2776,24 +2387,18 @@ impl Arm {
         let mass_02 = mass_12 + t7;
         let t8 = -t;
         let t9 = ((ph[SE].t0_s + t8) / ph[SE].tau_s).exp();
-        let se_activation = R::if_else(
-            ph[SE].active,
-            || ph[SE].base + ph[SE].amp * t9,
-            || R::ZERO,
+        let se_activation = ::lanes::branch!(
+            ph[SE].active, ph[SE].base + ph[SE].amp * t9, R::ZERO
         );
         let se_sec_stretch = y[CC_SE] - y[ANGLE_SHOULDER];
         let t10 = -1.0
-            + R::if_else(
-                ph[SE].active,
-                || (se_sec_stretch * d.se_k2sec).exp(),
-                || R::ONE,
+            + ::lanes::branch!(
+                ph[SE].active, (se_sec_stretch * d.se_k2sec).exp(), R::ONE
             );
         let se_sec_torque_active = se_activation * d.se_k1sec * t10;
         let t11 = p.shoulder_flexion_sign * (y[CC_SE] + d.k18) + d.k19;
-        let t12 = R::if_else(
-            ph[SE].active,
-            || (-(t11 / p.se_mxsh_rad).powi(2)).exp(),
-            || R::ZERO,
+        let t12 = ::lanes::branch!(
+            ph[SE].active, (- (t11 / p.se_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.se_mxsl_per_rad * t11;
         let t13 = p.se_mmax_nm * (se_activation * t12);
         let t14 = t13.lt(R::splat(d.se_mh_floor));
@@ -2815,24 +2420,18 @@ impl Arm {
         let t24 = se_lengthening_pole * d.pole_continuation_1;
         let t25 = (t20 - t23) / t24;
         let t26 = ((ph[SF].t0_s + t8) / ph[SF].tau_s).exp();
-        let sf_activation = R::if_else(
-            ph[SF].active,
-            || ph[SF].base + ph[SF].amp * t26,
-            || R::ZERO,
+        let sf_activation = ::lanes::branch!(
+            ph[SF].active, ph[SF].base + ph[SF].amp * t26, R::ZERO
         );
         let sf_sec_stretch = y[ANGLE_SHOULDER] + y[CC_SF];
         let t27 = -1.0
-            + R::if_else(
-                ph[SF].active,
-                || (sf_sec_stretch * d.sf_k2sec).exp(),
-                || R::ONE,
+            + ::lanes::branch!(
+                ph[SF].active, (sf_sec_stretch * d.sf_k2sec).exp(), R::ONE
             );
         let sf_sec_torque_active = sf_activation * d.sf_k1sec * t27;
         let t28 = p.shoulder_flexion_sign * (d.k18 - y[CC_SF]) + d.k29;
-        let t29 = R::if_else(
-            ph[SF].active,
-            || (-(t28 / p.sf_mxsh_rad).powi(2)).exp(),
-            || R::ZERO,
+        let t29 = ::lanes::branch!(
+            ph[SF].active, (- (t28 / p.sf_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.sf_mxsl_per_rad * t28;
         let t30 = p.sf_mmax_nm * (sf_activation * t29);
         let t31 = t30.lt(R::splat(d.sf_mh_floor));
@@ -2854,24 +2453,18 @@ impl Arm {
         let t41 = d.pole_continuation_1 * sf_lengthening_pole;
         let t42 = (t37 - t40) / t41;
         let t43 = ((ph[EE].t0_s + t8) / ph[EE].tau_s).exp();
-        let ee_activation = R::if_else(
-            ph[EE].active,
-            || ph[EE].base + ph[EE].amp * t43,
-            || R::ZERO,
+        let ee_activation = ::lanes::branch!(
+            ph[EE].active, ph[EE].base + ph[EE].amp * t43, R::ZERO
         );
         let ee_sec_stretch = y[CC_EE] - y[ANGLE_ELBOW];
         let t44 = -1.0
-            + R::if_else(
-                ph[EE].active,
-                || (ee_sec_stretch * d.ee_k2sec).exp(),
-                || R::ONE,
+            + ::lanes::branch!(
+                ph[EE].active, (ee_sec_stretch * d.ee_k2sec).exp(), R::ONE
             );
         let ee_sec_torque_active = ee_activation * d.ee_k1sec * t44;
         let t45 = p.elbow_flexion_sign * (y[CC_EE] + d.k36) + d.k37;
-        let t46 = R::if_else(
-            ph[EE].active,
-            || (-(t45 / p.ee_mxsh_rad).powi(2)).exp(),
-            || R::ZERO,
+        let t46 = ::lanes::branch!(
+            ph[EE].active, (- (t45 / p.ee_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.ee_mxsl_per_rad * t45;
         let t47 = p.ee_mmax_nm * (ee_activation * t46);
         let t48 = t47.lt(R::splat(d.ee_mh_floor));
@@ -2893,24 +2486,18 @@ impl Arm {
         let t58 = d.pole_continuation_1 * ee_lengthening_pole;
         let t59 = (t54 - t57) / t58;
         let t60 = ((ph[EF].t0_s + t8) / ph[EF].tau_s).exp();
-        let ef_activation = R::if_else(
-            ph[EF].active,
-            || ph[EF].base + ph[EF].amp * t60,
-            || R::ZERO,
+        let ef_activation = ::lanes::branch!(
+            ph[EF].active, ph[EF].base + ph[EF].amp * t60, R::ZERO
         );
         let ef_sec_stretch = y[ANGLE_ELBOW] + y[CC_EF];
         let t61 = -1.0
-            + R::if_else(
-                ph[EF].active,
-                || (ef_sec_stretch * d.ef_k2sec).exp(),
-                || R::ONE,
+            + ::lanes::branch!(
+                ph[EF].active, (ef_sec_stretch * d.ef_k2sec).exp(), R::ONE
             );
         let ef_sec_torque_active = ef_activation * d.ef_k1sec * t61;
         let t62 = p.elbow_flexion_sign * (d.k36 - y[CC_EF]) + d.k44;
-        let t63 = R::if_else(
-            ph[EF].active,
-            || (-(t62 / p.ef_mxsh_rad).powi(2)).exp(),
-            || R::ZERO,
+        let t63 = ::lanes::branch!(
+            ph[EF].active, (- (t62 / p.ef_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.ef_mxsl_per_rad * t62;
         let t64 = p.ef_mmax_nm * (ef_activation * t63);
         let t65 = t64.lt(R::splat(d.ef_mh_floor));
@@ -2932,24 +2519,18 @@ impl Arm {
         let t75 = d.pole_continuation_1 * ef_lengthening_pole;
         let t76 = (t71 - t74) / t75;
         let t77 = ((ph[WF].t0_s + t8) / ph[WF].tau_s).exp();
-        let wf_activation = R::if_else(
-            ph[WF].active,
-            || ph[WF].base + ph[WF].amp * t77,
-            || R::ZERO,
+        let wf_activation = ::lanes::branch!(
+            ph[WF].active, ph[WF].base + ph[WF].amp * t77, R::ZERO
         );
         let wf_sec_stretch = y[CC_WF] - y[ANGLE_WRIST];
         let t78 = -1.0
-            + R::if_else(
-                ph[WF].active,
-                || (wf_sec_stretch * d.wf_k2sec).exp(),
-                || R::ONE,
+            + ::lanes::branch!(
+                ph[WF].active, (wf_sec_stretch * d.wf_k2sec).exp(), R::ONE
             );
         let wf_sec_torque_active = wf_activation * d.wf_k1sec * t78;
         let t79 = p.wrist_flexion_sign * (y[CC_WF] + d.k51) + d.k52;
-        let t80 = R::if_else(
-            ph[WF].active,
-            || (-(t79 / p.wf_mxsh_rad).powi(2)).exp(),
-            || R::ZERO,
+        let t80 = ::lanes::branch!(
+            ph[WF].active, (- (t79 / p.wf_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.wf_mxsl_per_rad * t79;
         let t81 = p.wf_mmax_nm * (wf_activation * t80);
         let t82 = t81.lt(R::splat(d.wf_mh_floor));
@@ -2971,24 +2552,18 @@ impl Arm {
         let t92 = d.pole_continuation_1 * wf_lengthening_pole;
         let t93 = (t88 - t91) / t92;
         let t94 = ((ph[WE].t0_s + t8) / ph[WE].tau_s).exp();
-        let we_activation = R::if_else(
-            ph[WE].active,
-            || ph[WE].base + ph[WE].amp * t94,
-            || R::ZERO,
+        let we_activation = ::lanes::branch!(
+            ph[WE].active, ph[WE].base + ph[WE].amp * t94, R::ZERO
         );
         let we_sec_stretch = y[ANGLE_WRIST] + y[CC_WE];
         let t95 = -1.0
-            + R::if_else(
-                ph[WE].active,
-                || (we_sec_stretch * d.we_k2sec).exp(),
-                || R::ONE,
+            + ::lanes::branch!(
+                ph[WE].active, (we_sec_stretch * d.we_k2sec).exp(), R::ONE
             );
         let we_sec_torque_active = we_activation * d.we_k1sec * t95;
         let t96 = p.wrist_flexion_sign * (d.k51 - y[CC_WE]) + d.k59;
-        let t97 = R::if_else(
-            ph[WE].active,
-            || (-(t96 / p.we_mxsh_rad).powi(2)).exp(),
-            || R::ZERO,
+        let t97 = ::lanes::branch!(
+            ph[WE].active, (- (t96 / p.we_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.we_mxsl_per_rad * t96;
         let t98 = p.we_mmax_nm * (we_activation * t97);
         let t99 = t98.lt(R::splat(d.we_mh_floor));
@@ -3012,24 +2587,18 @@ impl Arm {
         let tl_angle = p.tl_elbow_ratio * y[ANGLE_ELBOW]
             + p.tl_shoulder_ratio * y[ANGLE_SHOULDER];
         let t111 = ((ph[TL].t0_s + t8) / ph[TL].tau_s).exp();
-        let tl_activation = R::if_else(
-            ph[TL].active,
-            || ph[TL].base + ph[TL].amp * t111,
-            || R::ZERO,
+        let tl_activation = ::lanes::branch!(
+            ph[TL].active, ph[TL].base + ph[TL].amp * t111, R::ZERO
         );
         let tl_sec_stretch = y[CC_TL] - tl_angle;
         let t112 = -1.0
-            + R::if_else(
-                ph[TL].active,
-                || (tl_sec_stretch * d.tl_k2sec).exp(),
-                || R::ONE,
+            + ::lanes::branch!(
+                ph[TL].active, (tl_sec_stretch * d.tl_k2sec).exp(), R::ONE
             );
         let tl_sec_torque_active = tl_activation * d.tl_k1sec * t112;
         let t113 = p.elbow_flexion_sign * (y[CC_TL] + d.k66) + d.k67;
-        let t114 = R::if_else(
-            ph[TL].active,
-            || (-(t113 / p.tl_mxsh_rad).powi(2)).exp(),
-            || R::ZERO,
+        let t114 = ::lanes::branch!(
+            ph[TL].active, (- (t113 / p.tl_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.tl_mxsl_per_rad * t113;
         let t115 = p.tl_mmax_nm * (tl_activation * t114);
         let t116 = t115.lt(R::splat(d.tl_mh_floor));
@@ -3053,24 +2622,18 @@ impl Arm {
         let bl_angle = p.bl_elbow_ratio * y[ANGLE_ELBOW]
             + p.bl_shoulder_ratio * y[ANGLE_SHOULDER];
         let t128 = ((ph[BL].t0_s + t8) / ph[BL].tau_s).exp();
-        let bl_activation = R::if_else(
-            ph[BL].active,
-            || ph[BL].base + ph[BL].amp * t128,
-            || R::ZERO,
+        let bl_activation = ::lanes::branch!(
+            ph[BL].active, ph[BL].base + ph[BL].amp * t128, R::ZERO
         );
         let bl_sec_stretch = bl_angle + y[CC_BL];
         let t129 = -1.0
-            + R::if_else(
-                ph[BL].active,
-                || (bl_sec_stretch * d.bl_k2sec).exp(),
-                || R::ONE,
+            + ::lanes::branch!(
+                ph[BL].active, (bl_sec_stretch * d.bl_k2sec).exp(), R::ONE
             );
         let bl_sec_torque_active = bl_activation * d.bl_k1sec * t129;
         let t130 = p.elbow_flexion_sign * (-y[CC_BL] + d.k74) + d.k75;
-        let t131 = R::if_else(
-            ph[BL].active,
-            || (-(t130 / p.bl_mxsh_rad).powi(2)).exp(),
-            || R::ZERO,
+        let t131 = ::lanes::branch!(
+            ph[BL].active, (- (t130 / p.bl_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.bl_mxsl_per_rad * t130;
         let t132 = p.bl_mmax_nm * (bl_activation * t131);
         let t133 = t132.lt(R::splat(d.bl_mh_floor));
@@ -3097,57 +2660,41 @@ impl Arm {
         let t148 = mass_11 - mass_00 * t146.powi(2);
         let t149 = 1.0 / t148;
         let t150 = t149 * (mass_12 - mass_00 * (t146 * t147));
-        let t151 = R::if_else(
-            ph[BL].active,
-            || ph[BL].amp * (t128 * (-1.0 / ph[BL].tau_s)),
-            || R::ZERO,
+        let t151 = ::lanes::branch!(
+            ph[BL].active, ph[BL].amp * (t128 * (- 1.0 / ph[BL].tau_s)), R::ZERO
         );
         let t152 = t129 * (d.bl_k1sec * t151);
         let t153 = R::select(ph[BL].active, t152, R::ZERO);
-        let t154 = R::if_else(
-            ph[TL].active,
-            || ph[TL].amp * (t111 * (-1.0 / ph[TL].tau_s)),
-            || R::ZERO,
+        let t154 = ::lanes::branch!(
+            ph[TL].active, ph[TL].amp * (t111 * (- 1.0 / ph[TL].tau_s)), R::ZERO
         );
         let t155 = t112 * (d.tl_k1sec * t154);
         let t156 = R::select(ph[TL].active, t155, R::ZERO);
-        let t157 = R::if_else(
-            ph[SE].active,
-            || ph[SE].amp * (t9 * (-1.0 / ph[SE].tau_s)),
-            || R::ZERO,
+        let t157 = ::lanes::branch!(
+            ph[SE].active, ph[SE].amp * (t9 * (- 1.0 / ph[SE].tau_s)), R::ZERO
         );
         let t158 = t10 * (d.se_k1sec * t157);
-        let t159 = R::if_else(
-            ph[SF].active,
-            || ph[SF].amp * (t26 * (-1.0 / ph[SF].tau_s)),
-            || R::ZERO,
+        let t159 = ::lanes::branch!(
+            ph[SF].active, ph[SF].amp * (t26 * (- 1.0 / ph[SF].tau_s)), R::ZERO
         );
         let t160 = t27 * (d.sf_k1sec * t159);
         let t161 = p.tl_shoulder_ratio * t156
             + (R::select(ph[SE].active, t158, R::ZERO)
                 - R::select(ph[SF].active, t160, R::ZERO)) - p.bl_shoulder_ratio * t153;
-        let t162 = R::if_else(
-            ph[EE].active,
-            || ph[EE].amp * (t43 * (-1.0 / ph[EE].tau_s)),
-            || R::ZERO,
+        let t162 = ::lanes::branch!(
+            ph[EE].active, ph[EE].amp * (t43 * (- 1.0 / ph[EE].tau_s)), R::ZERO
         );
         let t163 = t44 * (d.ee_k1sec * t162);
-        let t164 = R::if_else(
-            ph[EF].active,
-            || ph[EF].amp * (t60 * (-1.0 / ph[EF].tau_s)),
-            || R::ZERO,
+        let t164 = ::lanes::branch!(
+            ph[EF].active, ph[EF].amp * (t60 * (- 1.0 / ph[EF].tau_s)), R::ZERO
         );
         let t165 = t61 * (d.ef_k1sec * t164);
-        let t166 = R::if_else(
-            ph[WF].active,
-            || ph[WF].amp * (t77 * (-1.0 / ph[WF].tau_s)),
-            || R::ZERO,
+        let t166 = ::lanes::branch!(
+            ph[WF].active, ph[WF].amp * (t77 * (- 1.0 / ph[WF].tau_s)), R::ZERO
         );
         let t167 = t78 * (d.wf_k1sec * t166);
-        let t168 = R::if_else(
-            ph[WE].active,
-            || ph[WE].amp * (t94 * (-1.0 / ph[WE].tau_s)),
-            || R::ZERO,
+        let t168 = ::lanes::branch!(
+            ph[WE].active, ph[WE].amp * (t94 * (- 1.0 / ph[WE].tau_s)), R::ZERO
         );
         let t169 = t95 * (d.we_k1sec * t168);
         let t170 = p.tl_elbow_ratio * t156
@@ -3158,49 +2705,49 @@ impl Arm {
             * (R::select(ph[WF].active, t167, R::ZERO)
                 - R::select(ph[WE].active, t169, R::ZERO) - t147 * t161 - t150 * t170);
         let t172 = t149 * t170 - t150 * t171;
-        let t173 = R::if_else(t14, || R::ZERO, || p.se_mmax_nm * (t12 * t157));
+        let t173 = ::lanes::branch!(t14, R::ZERO, p.se_mmax_nm * (t12 * t157));
         let t174 = p.se_mvsh * (p.se_mvvm_rad_s * (p.mver * (t173 / p.se_mmax_nm)));
         let t175 = R::select(t15, R::ZERO, t158);
         let t176 = p.mvshl * t174;
         let t177 = t158 - t173;
         let t178 = d.mvml_minus_1 * (d.se_pole_shape * t173);
-        let t179 = R::if_else(t31, || R::ZERO, || p.sf_mmax_nm * (t29 * t159));
+        let t179 = ::lanes::branch!(t31, R::ZERO, p.sf_mmax_nm * (t29 * t159));
         let t180 = p.sf_mvsh * (p.sf_mvvm_rad_s * (p.mver * (t179 / p.sf_mmax_nm)));
         let t181 = R::select(t32, R::ZERO, t160);
         let t182 = p.mvshl * t180;
         let t183 = t160 - t179;
         let t184 = d.mvml_minus_1 * (d.sf_pole_shape * t179);
-        let t185 = R::if_else(t48, || R::ZERO, || p.ee_mmax_nm * (t46 * t162));
+        let t185 = ::lanes::branch!(t48, R::ZERO, p.ee_mmax_nm * (t46 * t162));
         let t186 = p.ee_mvsh * (p.ee_mvvm_rad_s * (p.mver * (t185 / p.ee_mmax_nm)));
         let t187 = R::select(t49, R::ZERO, t163);
         let t188 = p.mvshl * t186;
         let t189 = t163 - t185;
         let t190 = d.mvml_minus_1 * (d.ee_pole_shape * t185);
-        let t191 = R::if_else(t65, || R::ZERO, || p.ef_mmax_nm * (t63 * t164));
+        let t191 = ::lanes::branch!(t65, R::ZERO, p.ef_mmax_nm * (t63 * t164));
         let t192 = p.ef_mvsh * (p.ef_mvvm_rad_s * (p.mver * (t191 / p.ef_mmax_nm)));
         let t193 = R::select(t66, R::ZERO, t165);
         let t194 = p.mvshl * t192;
         let t195 = t165 - t191;
         let t196 = d.mvml_minus_1 * (d.ef_pole_shape * t191);
-        let t197 = R::if_else(t82, || R::ZERO, || p.wf_mmax_nm * (t80 * t166));
+        let t197 = ::lanes::branch!(t82, R::ZERO, p.wf_mmax_nm * (t80 * t166));
         let t198 = p.wf_mvsh * (p.wf_mvvm_rad_s * (p.mver * (t197 / p.wf_mmax_nm)));
         let t199 = R::select(t83, R::ZERO, t167);
         let t200 = p.mvshl * t198;
         let t201 = t167 - t197;
         let t202 = d.mvml_minus_1 * (d.wf_pole_shape * t197);
-        let t203 = R::if_else(t99, || R::ZERO, || p.we_mmax_nm * (t97 * t168));
+        let t203 = ::lanes::branch!(t99, R::ZERO, p.we_mmax_nm * (t97 * t168));
         let t204 = p.we_mvsh * (p.we_mvvm_rad_s * (p.mver * (t203 / p.we_mmax_nm)));
         let t205 = R::select(t100, R::ZERO, t169);
         let t206 = p.mvshl * t204;
         let t207 = t169 - t203;
         let t208 = d.mvml_minus_1 * (d.we_pole_shape * t203);
-        let t209 = R::if_else(t116, || R::ZERO, || p.tl_mmax_nm * (t114 * t154));
+        let t209 = ::lanes::branch!(t116, R::ZERO, p.tl_mmax_nm * (t114 * t154));
         let t210 = p.tl_mvsh * (p.tl_mvvm_rad_s * (p.mver * (t209 / p.tl_mmax_nm)));
         let t211 = R::select(t117, R::ZERO, t155);
         let t212 = p.mvshl * t210;
         let t213 = t155 - t209;
         let t214 = d.mvml_minus_1 * (d.tl_pole_shape * t209);
-        let t215 = R::if_else(t133, || R::ZERO, || p.bl_mmax_nm * (t131 * t151));
+        let t215 = ::lanes::branch!(t133, R::ZERO, p.bl_mmax_nm * (t131 * t151));
         let t216 = p.bl_mvsh * (p.bl_mvvm_rad_s * (p.mver * (t215 / p.bl_mmax_nm)));
         let t217 = R::select(t134, R::ZERO, t152);
         let t218 = p.mvshl * t216;
@@ -3209,182 +2756,72 @@ impl Arm {
         dfdt[VELOCITY_SHOULDER] = t145 * t161 - t146 * t172 - t147 * t171;
         dfdt[VELOCITY_ELBOW] = t172;
         dfdt[VELOCITY_WRIST] = t171;
-        dfdt[CC_SE] = R::if_else(
-            ph[SE].active,
-            || R::if_else(
-                se_sec_torque_active.lt(se_isometric_torque),
-                || {
-                    (t17 * t174 + se_bh * (t173 - t175)) / t18
-                        - se_bh * t17 / t18 * ((t175 + p.se_mvsh * t173) / t18)
-                },
-                || R::if_else(
-                    t20.lt(t23),
-                    || -(t22 * t176 + t19 * (t177 / t21 - t22 * ((t178 - t177) / t21))),
-                    || {
-                        -((d.pole_continuation_0 + t25) * t176
-                            + t19
-                                * ((t177 - p.lengthening_pole_fraction * t178) / t24
-                                    - t25 * (d.pole_continuation_1 * t178 / t24)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        dfdt[CC_SE] = ::lanes::branch!(
+            ph[SE].active, ::lanes::branch!(se_sec_torque_active.lt(se_isometric_torque),
+            (t17 * t174 + se_bh * (t173 - t175)) / t18 - se_bh * t17 / t18 * ((t175 + p
+            .se_mvsh * t173) / t18), ::lanes::branch!(t20.lt(t23), - (t22 * t176 + t19 *
+            (t177 / t21 - t22 * ((t178 - t177) / t21))), - ((d.pole_continuation_0 + t25)
+            * t176 + t19 * ((t177 - p.lengthening_pole_fraction * t178) / t24 - t25 * (d
+            .pole_continuation_1 * t178 / t24))))), R::ZERO
         );
-        dfdt[CC_SF] = R::if_else(
-            ph[SF].active,
-            || R::if_else(
-                sf_sec_torque_active.lt(sf_isometric_torque),
-                || {
-                    (t34 * t180 + sf_bh * (t179 - t181)) / t35
-                        - sf_bh * t34 / t35 * ((t181 + p.sf_mvsh * t179) / t35)
-                },
-                || R::if_else(
-                    t37.lt(t40),
-                    || -(t39 * t182 + t36 * (t183 / t38 - t39 * ((t184 - t183) / t38))),
-                    || {
-                        -((d.pole_continuation_0 + t42) * t182
-                            + t36
-                                * ((t183 - p.lengthening_pole_fraction * t184) / t41
-                                    - t42 * (d.pole_continuation_1 * t184 / t41)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        dfdt[CC_SF] = ::lanes::branch!(
+            ph[SF].active, ::lanes::branch!(sf_sec_torque_active.lt(sf_isometric_torque),
+            (t34 * t180 + sf_bh * (t179 - t181)) / t35 - sf_bh * t34 / t35 * ((t181 + p
+            .sf_mvsh * t179) / t35), ::lanes::branch!(t37.lt(t40), - (t39 * t182 + t36 *
+            (t183 / t38 - t39 * ((t184 - t183) / t38))), - ((d.pole_continuation_0 + t42)
+            * t182 + t36 * ((t183 - p.lengthening_pole_fraction * t184) / t41 - t42 * (d
+            .pole_continuation_1 * t184 / t41))))), R::ZERO
         );
-        dfdt[CC_EE] = R::if_else(
-            ph[EE].active,
-            || R::if_else(
-                ee_sec_torque_active.lt(ee_isometric_torque),
-                || {
-                    (t51 * t186 + ee_bh * (t185 - t187)) / t52
-                        - ee_bh * t51 / t52 * ((t187 + p.ee_mvsh * t185) / t52)
-                },
-                || R::if_else(
-                    t54.lt(t57),
-                    || -(t56 * t188 + t53 * (t189 / t55 - t56 * ((t190 - t189) / t55))),
-                    || {
-                        -((d.pole_continuation_0 + t59) * t188
-                            + t53
-                                * ((t189 - p.lengthening_pole_fraction * t190) / t58
-                                    - t59 * (d.pole_continuation_1 * t190 / t58)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        dfdt[CC_EE] = ::lanes::branch!(
+            ph[EE].active, ::lanes::branch!(ee_sec_torque_active.lt(ee_isometric_torque),
+            (t51 * t186 + ee_bh * (t185 - t187)) / t52 - ee_bh * t51 / t52 * ((t187 + p
+            .ee_mvsh * t185) / t52), ::lanes::branch!(t54.lt(t57), - (t56 * t188 + t53 *
+            (t189 / t55 - t56 * ((t190 - t189) / t55))), - ((d.pole_continuation_0 + t59)
+            * t188 + t53 * ((t189 - p.lengthening_pole_fraction * t190) / t58 - t59 * (d
+            .pole_continuation_1 * t190 / t58))))), R::ZERO
         );
-        dfdt[CC_EF] = R::if_else(
-            ph[EF].active,
-            || R::if_else(
-                ef_sec_torque_active.lt(ef_isometric_torque),
-                || {
-                    (t68 * t192 + ef_bh * (t191 - t193)) / t69
-                        - ef_bh * t68 / t69 * ((t193 + p.ef_mvsh * t191) / t69)
-                },
-                || R::if_else(
-                    t71.lt(t74),
-                    || -(t73 * t194 + t70 * (t195 / t72 - t73 * ((t196 - t195) / t72))),
-                    || {
-                        -((d.pole_continuation_0 + t76) * t194
-                            + t70
-                                * ((t195 - p.lengthening_pole_fraction * t196) / t75
-                                    - t76 * (d.pole_continuation_1 * t196 / t75)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        dfdt[CC_EF] = ::lanes::branch!(
+            ph[EF].active, ::lanes::branch!(ef_sec_torque_active.lt(ef_isometric_torque),
+            (t68 * t192 + ef_bh * (t191 - t193)) / t69 - ef_bh * t68 / t69 * ((t193 + p
+            .ef_mvsh * t191) / t69), ::lanes::branch!(t71.lt(t74), - (t73 * t194 + t70 *
+            (t195 / t72 - t73 * ((t196 - t195) / t72))), - ((d.pole_continuation_0 + t76)
+            * t194 + t70 * ((t195 - p.lengthening_pole_fraction * t196) / t75 - t76 * (d
+            .pole_continuation_1 * t196 / t75))))), R::ZERO
         );
-        dfdt[CC_WF] = R::if_else(
-            ph[WF].active,
-            || R::if_else(
-                wf_sec_torque_active.lt(wf_isometric_torque),
-                || {
-                    (t85 * t198 + wf_bh * (t197 - t199)) / t86
-                        - wf_bh * t85 / t86 * ((t199 + p.wf_mvsh * t197) / t86)
-                },
-                || R::if_else(
-                    t88.lt(t91),
-                    || -(t90 * t200 + t87 * (t201 / t89 - t90 * ((t202 - t201) / t89))),
-                    || {
-                        -((d.pole_continuation_0 + t93) * t200
-                            + t87
-                                * ((t201 - p.lengthening_pole_fraction * t202) / t92
-                                    - t93 * (d.pole_continuation_1 * t202 / t92)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        dfdt[CC_WF] = ::lanes::branch!(
+            ph[WF].active, ::lanes::branch!(wf_sec_torque_active.lt(wf_isometric_torque),
+            (t85 * t198 + wf_bh * (t197 - t199)) / t86 - wf_bh * t85 / t86 * ((t199 + p
+            .wf_mvsh * t197) / t86), ::lanes::branch!(t88.lt(t91), - (t90 * t200 + t87 *
+            (t201 / t89 - t90 * ((t202 - t201) / t89))), - ((d.pole_continuation_0 + t93)
+            * t200 + t87 * ((t201 - p.lengthening_pole_fraction * t202) / t92 - t93 * (d
+            .pole_continuation_1 * t202 / t92))))), R::ZERO
         );
-        dfdt[CC_WE] = R::if_else(
-            ph[WE].active,
-            || R::if_else(
-                we_sec_torque_active.lt(we_isometric_torque),
-                || {
-                    (t102 * t204 + we_bh * (t203 - t205)) / t103
-                        - we_bh * t102 / t103 * ((t205 + p.we_mvsh * t203) / t103)
-                },
-                || R::if_else(
-                    t105.lt(t108),
-                    || {
-                        -(t107 * t206
-                            + t104 * (t207 / t106 - t107 * ((t208 - t207) / t106)))
-                    },
-                    || {
-                        -((d.pole_continuation_0 + t110) * t206
-                            + t104
-                                * ((t207 - p.lengthening_pole_fraction * t208) / t109
-                                    - t110 * (d.pole_continuation_1 * t208 / t109)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        dfdt[CC_WE] = ::lanes::branch!(
+            ph[WE].active, ::lanes::branch!(we_sec_torque_active.lt(we_isometric_torque),
+            (t102 * t204 + we_bh * (t203 - t205)) / t103 - we_bh * t102 / t103 * ((t205 +
+            p.we_mvsh * t203) / t103), ::lanes::branch!(t105.lt(t108), - (t107 * t206 +
+            t104 * (t207 / t106 - t107 * ((t208 - t207) / t106))), - ((d
+            .pole_continuation_0 + t110) * t206 + t104 * ((t207 - p
+            .lengthening_pole_fraction * t208) / t109 - t110 * (d.pole_continuation_1 *
+            t208 / t109))))), R::ZERO
         );
-        dfdt[CC_TL] = R::if_else(
-            ph[TL].active,
-            || R::if_else(
-                tl_sec_torque_active.lt(tl_isometric_torque),
-                || {
-                    (t119 * t210 + tl_bh * (t209 - t211)) / t120
-                        - tl_bh * t119 / t120 * ((t211 + p.tl_mvsh * t209) / t120)
-                },
-                || R::if_else(
-                    t122.lt(t125),
-                    || {
-                        -(t124 * t212
-                            + t121 * (t213 / t123 - t124 * ((t214 - t213) / t123)))
-                    },
-                    || {
-                        -((d.pole_continuation_0 + t127) * t212
-                            + t121
-                                * ((t213 - p.lengthening_pole_fraction * t214) / t126
-                                    - t127 * (d.pole_continuation_1 * t214 / t126)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        dfdt[CC_TL] = ::lanes::branch!(
+            ph[TL].active, ::lanes::branch!(tl_sec_torque_active.lt(tl_isometric_torque),
+            (t119 * t210 + tl_bh * (t209 - t211)) / t120 - tl_bh * t119 / t120 * ((t211 +
+            p.tl_mvsh * t209) / t120), ::lanes::branch!(t122.lt(t125), - (t124 * t212 +
+            t121 * (t213 / t123 - t124 * ((t214 - t213) / t123))), - ((d
+            .pole_continuation_0 + t127) * t212 + t121 * ((t213 - p
+            .lengthening_pole_fraction * t214) / t126 - t127 * (d.pole_continuation_1 *
+            t214 / t126))))), R::ZERO
         );
-        dfdt[CC_BL] = R::if_else(
-            ph[BL].active,
-            || R::if_else(
-                bl_sec_torque_active.lt(bl_isometric_torque),
-                || {
-                    (t136 * t216 + bl_bh * (t215 - t217)) / t137
-                        - bl_bh * t136 / t137 * ((t217 + p.bl_mvsh * t215) / t137)
-                },
-                || R::if_else(
-                    t139.lt(t142),
-                    || {
-                        -(t141 * t218
-                            + t138 * (t219 / t140 - t141 * ((t220 - t219) / t140)))
-                    },
-                    || {
-                        -((d.pole_continuation_0 + t144) * t218
-                            + t138
-                                * ((t219 - p.lengthening_pole_fraction * t220) / t143
-                                    - t144 * (d.pole_continuation_1 * t220 / t143)))
-                    },
-                ),
-            ),
-            || R::ZERO,
+        dfdt[CC_BL] = ::lanes::branch!(
+            ph[BL].active, ::lanes::branch!(bl_sec_torque_active.lt(bl_isometric_torque),
+            (t136 * t216 + bl_bh * (t215 - t217)) / t137 - bl_bh * t136 / t137 * ((t217 +
+            p.bl_mvsh * t215) / t137), ::lanes::branch!(t139.lt(t142), - (t141 * t218 +
+            t138 * (t219 / t140 - t141 * ((t220 - t219) / t140))), - ((d
+            .pole_continuation_0 + t144) * t218 + t138 * ((t219 - p
+            .lengthening_pole_fraction * t220) / t143 - t144 * (d.pole_continuation_1 *
+            t220 / t143))))), R::ZERO
         );
     }
     /// Each muscle's SEC + PEC torque (N·m, action frame): the `muscle_torque_nm` of
@@ -3402,106 +2839,88 @@ impl Arm {
     {
         let (p, d) = (&self.p, &self.d);
         let t1 = -t;
-        let se_activation = R::if_else(
-            ph[SE].active,
-            || ph[SE].base + ph[SE].amp * ((ph[SE].t0_s + t1) / ph[SE].tau_s).exp(),
-            || R::ZERO,
+        let se_activation = ::lanes::branch!(
+            ph[SE].active, ph[SE].base + ph[SE].amp * ((ph[SE].t0_s + t1) / ph[SE].tau_s)
+            .exp(), R::ZERO
         );
         let se_sec_stretch = y[CC_SE] - y[ANGLE_SHOULDER];
         let se_sec_torque_active = se_activation * d.se_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[SE].active,
-                    || (se_sec_stretch * d.se_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[SE].active, (se_sec_stretch * d.se_k2sec).exp(), R::ONE
                 ));
         let se_sec_torque = R::select(ph[SE].active, se_sec_torque_active, R::ZERO);
         let t2 = y[ANGLE_SHOULDER] + d.k18;
         let se_pec_torque = d.se_k1pec * (-1.0 + (-(t2 * d.se_k2pec)).exp())
             - p.se_pesl_nm_per_rad * t2;
         let se_torque = se_sec_torque + se_pec_torque;
-        let sf_activation = R::if_else(
-            ph[SF].active,
-            || ph[SF].base + ph[SF].amp * ((ph[SF].t0_s + t1) / ph[SF].tau_s).exp(),
-            || R::ZERO,
+        let sf_activation = ::lanes::branch!(
+            ph[SF].active, ph[SF].base + ph[SF].amp * ((ph[SF].t0_s + t1) / ph[SF].tau_s)
+            .exp(), R::ZERO
         );
         let sf_sec_stretch = y[ANGLE_SHOULDER] + y[CC_SF];
         let sf_sec_torque_active = sf_activation * d.sf_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[SF].active,
-                    || (sf_sec_stretch * d.sf_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[SF].active, (sf_sec_stretch * d.sf_k2sec).exp(), R::ONE
                 ));
         let sf_sec_torque = R::select(ph[SF].active, sf_sec_torque_active, R::ZERO);
         let sf_pec_torque = d.sf_k1pec * (-1.0 + (t2 * d.sf_k2pec).exp())
             + p.sf_pesl_nm_per_rad * t2;
         let sf_torque = sf_sec_torque + sf_pec_torque;
-        let ee_activation = R::if_else(
-            ph[EE].active,
-            || ph[EE].base + ph[EE].amp * ((ph[EE].t0_s + t1) / ph[EE].tau_s).exp(),
-            || R::ZERO,
+        let ee_activation = ::lanes::branch!(
+            ph[EE].active, ph[EE].base + ph[EE].amp * ((ph[EE].t0_s + t1) / ph[EE].tau_s)
+            .exp(), R::ZERO
         );
         let ee_sec_stretch = y[CC_EE] - y[ANGLE_ELBOW];
         let ee_sec_torque_active = ee_activation * d.ee_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[EE].active,
-                    || (ee_sec_stretch * d.ee_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[EE].active, (ee_sec_stretch * d.ee_k2sec).exp(), R::ONE
                 ));
         let ee_sec_torque = R::select(ph[EE].active, ee_sec_torque_active, R::ZERO);
         let t3 = y[ANGLE_ELBOW] + d.k36;
         let ee_pec_torque = d.ee_k1pec * (-1.0 + (-(t3 * d.ee_k2pec)).exp())
             - p.ee_pesl_nm_per_rad * t3;
         let ee_torque = ee_sec_torque + ee_pec_torque;
-        let ef_activation = R::if_else(
-            ph[EF].active,
-            || ph[EF].base + ph[EF].amp * ((ph[EF].t0_s + t1) / ph[EF].tau_s).exp(),
-            || R::ZERO,
+        let ef_activation = ::lanes::branch!(
+            ph[EF].active, ph[EF].base + ph[EF].amp * ((ph[EF].t0_s + t1) / ph[EF].tau_s)
+            .exp(), R::ZERO
         );
         let ef_sec_stretch = y[ANGLE_ELBOW] + y[CC_EF];
         let ef_sec_torque_active = ef_activation * d.ef_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[EF].active,
-                    || (ef_sec_stretch * d.ef_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[EF].active, (ef_sec_stretch * d.ef_k2sec).exp(), R::ONE
                 ));
         let ef_sec_torque = R::select(ph[EF].active, ef_sec_torque_active, R::ZERO);
         let ef_pec_torque = d.ef_k1pec * (-1.0 + (t3 * d.ef_k2pec).exp())
             + p.ef_pesl_nm_per_rad * t3;
         let ef_torque = ef_sec_torque + ef_pec_torque;
-        let wf_activation = R::if_else(
-            ph[WF].active,
-            || ph[WF].base + ph[WF].amp * ((ph[WF].t0_s + t1) / ph[WF].tau_s).exp(),
-            || R::ZERO,
+        let wf_activation = ::lanes::branch!(
+            ph[WF].active, ph[WF].base + ph[WF].amp * ((ph[WF].t0_s + t1) / ph[WF].tau_s)
+            .exp(), R::ZERO
         );
         let wf_sec_stretch = y[CC_WF] - y[ANGLE_WRIST];
         let wf_sec_torque_active = wf_activation * d.wf_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[WF].active,
-                    || (wf_sec_stretch * d.wf_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[WF].active, (wf_sec_stretch * d.wf_k2sec).exp(), R::ONE
                 ));
         let wf_sec_torque = R::select(ph[WF].active, wf_sec_torque_active, R::ZERO);
         let t4 = y[ANGLE_WRIST] + d.k51;
         let wf_pec_torque = d.wf_k1pec * (-1.0 + (-(t4 * d.wf_k2pec)).exp())
             - p.wf_pesl_nm_per_rad * t4;
         let wf_torque = wf_sec_torque + wf_pec_torque;
-        let we_activation = R::if_else(
-            ph[WE].active,
-            || ph[WE].base + ph[WE].amp * ((ph[WE].t0_s + t1) / ph[WE].tau_s).exp(),
-            || R::ZERO,
+        let we_activation = ::lanes::branch!(
+            ph[WE].active, ph[WE].base + ph[WE].amp * ((ph[WE].t0_s + t1) / ph[WE].tau_s)
+            .exp(), R::ZERO
         );
         let we_sec_stretch = y[ANGLE_WRIST] + y[CC_WE];
         let we_sec_torque_active = we_activation * d.we_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[WE].active,
-                    || (we_sec_stretch * d.we_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[WE].active, (we_sec_stretch * d.we_k2sec).exp(), R::ONE
                 ));
         let we_sec_torque = R::select(ph[WE].active, we_sec_torque_active, R::ZERO);
         let we_pec_torque = d.we_k1pec * (-1.0 + (t4 * d.we_k2pec).exp())
@@ -3509,18 +2928,15 @@ impl Arm {
         let we_torque = we_sec_torque + we_pec_torque;
         let tl_angle = p.tl_elbow_ratio * y[ANGLE_ELBOW]
             + p.tl_shoulder_ratio * y[ANGLE_SHOULDER];
-        let tl_activation = R::if_else(
-            ph[TL].active,
-            || ph[TL].base + ph[TL].amp * ((ph[TL].t0_s + t1) / ph[TL].tau_s).exp(),
-            || R::ZERO,
+        let tl_activation = ::lanes::branch!(
+            ph[TL].active, ph[TL].base + ph[TL].amp * ((ph[TL].t0_s + t1) / ph[TL].tau_s)
+            .exp(), R::ZERO
         );
         let tl_sec_stretch = y[CC_TL] - tl_angle;
         let tl_sec_torque_active = tl_activation * d.tl_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[TL].active,
-                    || (tl_sec_stretch * d.tl_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[TL].active, (tl_sec_stretch * d.tl_k2sec).exp(), R::ONE
                 ));
         let tl_sec_torque = R::select(ph[TL].active, tl_sec_torque_active, R::ZERO);
         let t5 = tl_angle + d.k66;
@@ -3529,18 +2945,15 @@ impl Arm {
         let tl_torque = tl_sec_torque + tl_pec_torque;
         let bl_angle = p.bl_elbow_ratio * y[ANGLE_ELBOW]
             + p.bl_shoulder_ratio * y[ANGLE_SHOULDER];
-        let bl_activation = R::if_else(
-            ph[BL].active,
-            || ph[BL].base + ph[BL].amp * ((ph[BL].t0_s + t1) / ph[BL].tau_s).exp(),
-            || R::ZERO,
+        let bl_activation = ::lanes::branch!(
+            ph[BL].active, ph[BL].base + ph[BL].amp * ((ph[BL].t0_s + t1) / ph[BL].tau_s)
+            .exp(), R::ZERO
         );
         let bl_sec_stretch = bl_angle + y[CC_BL];
         let bl_sec_torque_active = bl_activation * d.bl_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[BL].active,
-                    || (bl_sec_stretch * d.bl_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[BL].active, (bl_sec_stretch * d.bl_k2sec).exp(), R::ONE
                 ));
         let bl_sec_torque = R::select(ph[BL].active, bl_sec_torque_active, R::ZERO);
         let t6 = bl_angle + d.k74;
@@ -3564,26 +2977,21 @@ impl Arm {
     {
         let (p, d) = (&self.p, &self.d);
         let t1 = -t;
-        let se_activation = R::if_else(
-            ph[SE].active,
-            || ph[SE].base + ph[SE].amp * ((ph[SE].t0_s + t1) / ph[SE].tau_s).exp(),
-            || R::ZERO,
+        let se_activation = ::lanes::branch!(
+            ph[SE].active, ph[SE].base + ph[SE].amp * ((ph[SE].t0_s + t1) / ph[SE].tau_s)
+            .exp(), R::ZERO
         );
         let se_sec_stretch = y[CC_SE] - y[ANGLE_SHOULDER];
         let se_sec_torque_active = se_activation * d.se_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[SE].active,
-                    || (se_sec_stretch * d.se_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[SE].active, (se_sec_stretch * d.se_k2sec).exp(), R::ONE
                 ));
         let t2 = p.shoulder_flexion_sign * (y[CC_SE] + d.k18) + d.k19;
         let t3 = p.se_mmax_nm
             * (se_activation
-                * (R::if_else(
-                    ph[SE].active,
-                    || (-(t2 / p.se_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[SE].active, (- (t2 / p.se_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.se_mxsl_per_rad * t2));
         let se_isometric_torque = R::splat(d.se_mh_floor).max(t3);
         let se_bh = p.se_mvsh
@@ -3595,52 +3003,33 @@ impl Arm {
         let se_lengthening_pole = d.mvml_minus_1
             * (se_isometric_torque * d.se_pole_shape);
         let t7 = p.lengthening_pole_fraction * se_lengthening_pole;
-        let se_cc_velocity = R::if_else(
-            ph[SE].active,
-            || R::if_else(
-                se_sec_torque_active.lt(se_isometric_torque),
-                || {
-                    se_bh * (se_isometric_torque - t4)
-                        / (t4 + p.se_mvsh * se_isometric_torque)
-                },
-                || R::if_else(
-                    t6.lt(t7),
-                    || -(t5 * (t6 / (se_lengthening_pole - t6))),
-                    || {
-                        -(t5
-                            * (d.pole_continuation_0
-                                + (t6 - t7)
-                                    / (se_lengthening_pole * d.pole_continuation_1)))
-                    },
-                ),
-            ),
-            || y[VELOCITY_SHOULDER],
+        let se_cc_velocity = ::lanes::branch!(
+            ph[SE].active, ::lanes::branch!(se_sec_torque_active.lt(se_isometric_torque),
+            se_bh * (se_isometric_torque - t4) / (t4 + p.se_mvsh * se_isometric_torque),
+            ::lanes::branch!(t6.lt(t7), - (t5 * (t6 / (se_lengthening_pole - t6))), - (t5
+            * (d.pole_continuation_0 + (t6 - t7) / (se_lengthening_pole * d
+            .pole_continuation_1))))), y[VELOCITY_SHOULDER]
         );
         let se_sec_torque = R::select(ph[SE].active, se_sec_torque_active, R::ZERO);
         let t8 = y[ANGLE_SHOULDER] + d.k18;
         let se_pec_torque = d.se_k1pec * (-1.0 + (-(t8 * d.se_k2pec)).exp())
             - p.se_pesl_nm_per_rad * t8;
         let se_torque = se_sec_torque + se_pec_torque;
-        let sf_activation = R::if_else(
-            ph[SF].active,
-            || ph[SF].base + ph[SF].amp * ((ph[SF].t0_s + t1) / ph[SF].tau_s).exp(),
-            || R::ZERO,
+        let sf_activation = ::lanes::branch!(
+            ph[SF].active, ph[SF].base + ph[SF].amp * ((ph[SF].t0_s + t1) / ph[SF].tau_s)
+            .exp(), R::ZERO
         );
         let sf_sec_stretch = y[ANGLE_SHOULDER] + y[CC_SF];
         let sf_sec_torque_active = sf_activation * d.sf_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[SF].active,
-                    || (sf_sec_stretch * d.sf_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[SF].active, (sf_sec_stretch * d.sf_k2sec).exp(), R::ONE
                 ));
         let t9 = p.shoulder_flexion_sign * (d.k18 - y[CC_SF]) + d.k29;
         let t10 = p.sf_mmax_nm
             * (sf_activation
-                * (R::if_else(
-                    ph[SF].active,
-                    || (-(t9 / p.sf_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[SF].active, (- (t9 / p.sf_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.sf_mxsl_per_rad * t9));
         let sf_isometric_torque = R::splat(d.sf_mh_floor).max(t10);
         let sf_bh = p.sf_mvsh
@@ -3652,51 +3041,32 @@ impl Arm {
         let sf_lengthening_pole = d.mvml_minus_1
             * (sf_isometric_torque * d.sf_pole_shape);
         let t14 = p.lengthening_pole_fraction * sf_lengthening_pole;
-        let sf_cc_velocity = R::if_else(
-            ph[SF].active,
-            || R::if_else(
-                sf_sec_torque_active.lt(sf_isometric_torque),
-                || {
-                    sf_bh * (sf_isometric_torque - t11)
-                        / (t11 + p.sf_mvsh * sf_isometric_torque)
-                },
-                || R::if_else(
-                    t13.lt(t14),
-                    || -(t12 * (t13 / (sf_lengthening_pole - t13))),
-                    || {
-                        -(t12
-                            * (d.pole_continuation_0
-                                + (t13 - t14)
-                                    / (d.pole_continuation_1 * sf_lengthening_pole)))
-                    },
-                ),
-            ),
-            || -y[VELOCITY_SHOULDER],
+        let sf_cc_velocity = ::lanes::branch!(
+            ph[SF].active, ::lanes::branch!(sf_sec_torque_active.lt(sf_isometric_torque),
+            sf_bh * (sf_isometric_torque - t11) / (t11 + p.sf_mvsh *
+            sf_isometric_torque), ::lanes::branch!(t13.lt(t14), - (t12 * (t13 /
+            (sf_lengthening_pole - t13))), - (t12 * (d.pole_continuation_0 + (t13 - t14)
+            / (d.pole_continuation_1 * sf_lengthening_pole))))), - y[VELOCITY_SHOULDER]
         );
         let sf_sec_torque = R::select(ph[SF].active, sf_sec_torque_active, R::ZERO);
         let sf_pec_torque = d.sf_k1pec * (-1.0 + (t8 * d.sf_k2pec).exp())
             + p.sf_pesl_nm_per_rad * t8;
         let sf_torque = sf_sec_torque + sf_pec_torque;
-        let ee_activation = R::if_else(
-            ph[EE].active,
-            || ph[EE].base + ph[EE].amp * ((ph[EE].t0_s + t1) / ph[EE].tau_s).exp(),
-            || R::ZERO,
+        let ee_activation = ::lanes::branch!(
+            ph[EE].active, ph[EE].base + ph[EE].amp * ((ph[EE].t0_s + t1) / ph[EE].tau_s)
+            .exp(), R::ZERO
         );
         let ee_sec_stretch = y[CC_EE] - y[ANGLE_ELBOW];
         let ee_sec_torque_active = ee_activation * d.ee_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[EE].active,
-                    || (ee_sec_stretch * d.ee_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[EE].active, (ee_sec_stretch * d.ee_k2sec).exp(), R::ONE
                 ));
         let t15 = p.elbow_flexion_sign * (y[CC_EE] + d.k36) + d.k37;
         let t16 = p.ee_mmax_nm
             * (ee_activation
-                * (R::if_else(
-                    ph[EE].active,
-                    || (-(t15 / p.ee_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[EE].active, (- (t15 / p.ee_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.ee_mxsl_per_rad * t15));
         let ee_isometric_torque = R::splat(d.ee_mh_floor).max(t16);
         let ee_bh = p.ee_mvsh
@@ -3708,52 +3078,33 @@ impl Arm {
         let ee_lengthening_pole = d.mvml_minus_1
             * (ee_isometric_torque * d.ee_pole_shape);
         let t20 = p.lengthening_pole_fraction * ee_lengthening_pole;
-        let ee_cc_velocity = R::if_else(
-            ph[EE].active,
-            || R::if_else(
-                ee_sec_torque_active.lt(ee_isometric_torque),
-                || {
-                    ee_bh * (ee_isometric_torque - t17)
-                        / (t17 + p.ee_mvsh * ee_isometric_torque)
-                },
-                || R::if_else(
-                    t19.lt(t20),
-                    || -(t18 * (t19 / (ee_lengthening_pole - t19))),
-                    || {
-                        -(t18
-                            * (d.pole_continuation_0
-                                + (t19 - t20)
-                                    / (d.pole_continuation_1 * ee_lengthening_pole)))
-                    },
-                ),
-            ),
-            || y[VELOCITY_ELBOW],
+        let ee_cc_velocity = ::lanes::branch!(
+            ph[EE].active, ::lanes::branch!(ee_sec_torque_active.lt(ee_isometric_torque),
+            ee_bh * (ee_isometric_torque - t17) / (t17 + p.ee_mvsh *
+            ee_isometric_torque), ::lanes::branch!(t19.lt(t20), - (t18 * (t19 /
+            (ee_lengthening_pole - t19))), - (t18 * (d.pole_continuation_0 + (t19 - t20)
+            / (d.pole_continuation_1 * ee_lengthening_pole))))), y[VELOCITY_ELBOW]
         );
         let ee_sec_torque = R::select(ph[EE].active, ee_sec_torque_active, R::ZERO);
         let t21 = y[ANGLE_ELBOW] + d.k36;
         let ee_pec_torque = d.ee_k1pec * (-1.0 + (-(t21 * d.ee_k2pec)).exp())
             - p.ee_pesl_nm_per_rad * t21;
         let ee_torque = ee_sec_torque + ee_pec_torque;
-        let ef_activation = R::if_else(
-            ph[EF].active,
-            || ph[EF].base + ph[EF].amp * ((ph[EF].t0_s + t1) / ph[EF].tau_s).exp(),
-            || R::ZERO,
+        let ef_activation = ::lanes::branch!(
+            ph[EF].active, ph[EF].base + ph[EF].amp * ((ph[EF].t0_s + t1) / ph[EF].tau_s)
+            .exp(), R::ZERO
         );
         let ef_sec_stretch = y[ANGLE_ELBOW] + y[CC_EF];
         let ef_sec_torque_active = ef_activation * d.ef_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[EF].active,
-                    || (ef_sec_stretch * d.ef_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[EF].active, (ef_sec_stretch * d.ef_k2sec).exp(), R::ONE
                 ));
         let t22 = p.elbow_flexion_sign * (d.k36 - y[CC_EF]) + d.k44;
         let t23 = p.ef_mmax_nm
             * (ef_activation
-                * (R::if_else(
-                    ph[EF].active,
-                    || (-(t22 / p.ef_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[EF].active, (- (t22 / p.ef_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.ef_mxsl_per_rad * t22));
         let ef_isometric_torque = R::splat(d.ef_mh_floor).max(t23);
         let ef_bh = p.ef_mvsh
@@ -3765,51 +3116,32 @@ impl Arm {
         let ef_lengthening_pole = d.mvml_minus_1
             * (ef_isometric_torque * d.ef_pole_shape);
         let t27 = p.lengthening_pole_fraction * ef_lengthening_pole;
-        let ef_cc_velocity = R::if_else(
-            ph[EF].active,
-            || R::if_else(
-                ef_sec_torque_active.lt(ef_isometric_torque),
-                || {
-                    ef_bh * (ef_isometric_torque - t24)
-                        / (t24 + p.ef_mvsh * ef_isometric_torque)
-                },
-                || R::if_else(
-                    t26.lt(t27),
-                    || -(t25 * (t26 / (ef_lengthening_pole - t26))),
-                    || {
-                        -(t25
-                            * (d.pole_continuation_0
-                                + (t26 - t27)
-                                    / (d.pole_continuation_1 * ef_lengthening_pole)))
-                    },
-                ),
-            ),
-            || -y[VELOCITY_ELBOW],
+        let ef_cc_velocity = ::lanes::branch!(
+            ph[EF].active, ::lanes::branch!(ef_sec_torque_active.lt(ef_isometric_torque),
+            ef_bh * (ef_isometric_torque - t24) / (t24 + p.ef_mvsh *
+            ef_isometric_torque), ::lanes::branch!(t26.lt(t27), - (t25 * (t26 /
+            (ef_lengthening_pole - t26))), - (t25 * (d.pole_continuation_0 + (t26 - t27)
+            / (d.pole_continuation_1 * ef_lengthening_pole))))), - y[VELOCITY_ELBOW]
         );
         let ef_sec_torque = R::select(ph[EF].active, ef_sec_torque_active, R::ZERO);
         let ef_pec_torque = d.ef_k1pec * (-1.0 + (t21 * d.ef_k2pec).exp())
             + p.ef_pesl_nm_per_rad * t21;
         let ef_torque = ef_sec_torque + ef_pec_torque;
-        let wf_activation = R::if_else(
-            ph[WF].active,
-            || ph[WF].base + ph[WF].amp * ((ph[WF].t0_s + t1) / ph[WF].tau_s).exp(),
-            || R::ZERO,
+        let wf_activation = ::lanes::branch!(
+            ph[WF].active, ph[WF].base + ph[WF].amp * ((ph[WF].t0_s + t1) / ph[WF].tau_s)
+            .exp(), R::ZERO
         );
         let wf_sec_stretch = y[CC_WF] - y[ANGLE_WRIST];
         let wf_sec_torque_active = wf_activation * d.wf_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[WF].active,
-                    || (wf_sec_stretch * d.wf_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[WF].active, (wf_sec_stretch * d.wf_k2sec).exp(), R::ONE
                 ));
         let t28 = p.wrist_flexion_sign * (y[CC_WF] + d.k51) + d.k52;
         let t29 = p.wf_mmax_nm
             * (wf_activation
-                * (R::if_else(
-                    ph[WF].active,
-                    || (-(t28 / p.wf_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[WF].active, (- (t28 / p.wf_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.wf_mxsl_per_rad * t28));
         let wf_isometric_torque = R::splat(d.wf_mh_floor).max(t29);
         let wf_bh = p.wf_mvsh
@@ -3821,52 +3153,33 @@ impl Arm {
         let wf_lengthening_pole = d.mvml_minus_1
             * (wf_isometric_torque * d.wf_pole_shape);
         let t33 = p.lengthening_pole_fraction * wf_lengthening_pole;
-        let wf_cc_velocity = R::if_else(
-            ph[WF].active,
-            || R::if_else(
-                wf_sec_torque_active.lt(wf_isometric_torque),
-                || {
-                    wf_bh * (wf_isometric_torque - t30)
-                        / (t30 + p.wf_mvsh * wf_isometric_torque)
-                },
-                || R::if_else(
-                    t32.lt(t33),
-                    || -(t31 * (t32 / (wf_lengthening_pole - t32))),
-                    || {
-                        -(t31
-                            * (d.pole_continuation_0
-                                + (t32 - t33)
-                                    / (d.pole_continuation_1 * wf_lengthening_pole)))
-                    },
-                ),
-            ),
-            || y[VELOCITY_WRIST],
+        let wf_cc_velocity = ::lanes::branch!(
+            ph[WF].active, ::lanes::branch!(wf_sec_torque_active.lt(wf_isometric_torque),
+            wf_bh * (wf_isometric_torque - t30) / (t30 + p.wf_mvsh *
+            wf_isometric_torque), ::lanes::branch!(t32.lt(t33), - (t31 * (t32 /
+            (wf_lengthening_pole - t32))), - (t31 * (d.pole_continuation_0 + (t32 - t33)
+            / (d.pole_continuation_1 * wf_lengthening_pole))))), y[VELOCITY_WRIST]
         );
         let wf_sec_torque = R::select(ph[WF].active, wf_sec_torque_active, R::ZERO);
         let t34 = y[ANGLE_WRIST] + d.k51;
         let wf_pec_torque = d.wf_k1pec * (-1.0 + (-(t34 * d.wf_k2pec)).exp())
             - p.wf_pesl_nm_per_rad * t34;
         let wf_torque = wf_sec_torque + wf_pec_torque;
-        let we_activation = R::if_else(
-            ph[WE].active,
-            || ph[WE].base + ph[WE].amp * ((ph[WE].t0_s + t1) / ph[WE].tau_s).exp(),
-            || R::ZERO,
+        let we_activation = ::lanes::branch!(
+            ph[WE].active, ph[WE].base + ph[WE].amp * ((ph[WE].t0_s + t1) / ph[WE].tau_s)
+            .exp(), R::ZERO
         );
         let we_sec_stretch = y[ANGLE_WRIST] + y[CC_WE];
         let we_sec_torque_active = we_activation * d.we_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[WE].active,
-                    || (we_sec_stretch * d.we_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[WE].active, (we_sec_stretch * d.we_k2sec).exp(), R::ONE
                 ));
         let t35 = p.wrist_flexion_sign * (d.k51 - y[CC_WE]) + d.k59;
         let t36 = p.we_mmax_nm
             * (we_activation
-                * (R::if_else(
-                    ph[WE].active,
-                    || (-(t35 / p.we_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[WE].active, (- (t35 / p.we_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.we_mxsl_per_rad * t35));
         let we_isometric_torque = R::splat(d.we_mh_floor).max(t36);
         let we_bh = p.we_mvsh
@@ -3878,26 +3191,12 @@ impl Arm {
         let we_lengthening_pole = d.mvml_minus_1
             * (we_isometric_torque * d.we_pole_shape);
         let t40 = p.lengthening_pole_fraction * we_lengthening_pole;
-        let we_cc_velocity = R::if_else(
-            ph[WE].active,
-            || R::if_else(
-                we_sec_torque_active.lt(we_isometric_torque),
-                || {
-                    we_bh * (we_isometric_torque - t37)
-                        / (t37 + p.we_mvsh * we_isometric_torque)
-                },
-                || R::if_else(
-                    t39.lt(t40),
-                    || -(t38 * (t39 / (we_lengthening_pole - t39))),
-                    || {
-                        -(t38
-                            * (d.pole_continuation_0
-                                + (t39 - t40)
-                                    / (d.pole_continuation_1 * we_lengthening_pole)))
-                    },
-                ),
-            ),
-            || -y[VELOCITY_WRIST],
+        let we_cc_velocity = ::lanes::branch!(
+            ph[WE].active, ::lanes::branch!(we_sec_torque_active.lt(we_isometric_torque),
+            we_bh * (we_isometric_torque - t37) / (t37 + p.we_mvsh *
+            we_isometric_torque), ::lanes::branch!(t39.lt(t40), - (t38 * (t39 /
+            (we_lengthening_pole - t39))), - (t38 * (d.pole_continuation_0 + (t39 - t40)
+            / (d.pole_continuation_1 * we_lengthening_pole))))), - y[VELOCITY_WRIST]
         );
         let we_sec_torque = R::select(ph[WE].active, we_sec_torque_active, R::ZERO);
         let we_pec_torque = d.we_k1pec * (-1.0 + (t34 * d.we_k2pec).exp())
@@ -3907,26 +3206,21 @@ impl Arm {
             + p.tl_shoulder_ratio * y[ANGLE_SHOULDER];
         let tl_angular_velocity = p.tl_elbow_ratio * y[VELOCITY_ELBOW]
             + p.tl_shoulder_ratio * y[VELOCITY_SHOULDER];
-        let tl_activation = R::if_else(
-            ph[TL].active,
-            || ph[TL].base + ph[TL].amp * ((ph[TL].t0_s + t1) / ph[TL].tau_s).exp(),
-            || R::ZERO,
+        let tl_activation = ::lanes::branch!(
+            ph[TL].active, ph[TL].base + ph[TL].amp * ((ph[TL].t0_s + t1) / ph[TL].tau_s)
+            .exp(), R::ZERO
         );
         let tl_sec_stretch = y[CC_TL] - tl_angle;
         let tl_sec_torque_active = tl_activation * d.tl_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[TL].active,
-                    || (tl_sec_stretch * d.tl_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[TL].active, (tl_sec_stretch * d.tl_k2sec).exp(), R::ONE
                 ));
         let t41 = p.elbow_flexion_sign * (y[CC_TL] + d.k66) + d.k67;
         let t42 = p.tl_mmax_nm
             * (tl_activation
-                * (R::if_else(
-                    ph[TL].active,
-                    || (-(t41 / p.tl_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[TL].active, (- (t41 / p.tl_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.tl_mxsl_per_rad * t41));
         let tl_isometric_torque = R::splat(d.tl_mh_floor).max(t42);
         let tl_bh = p.tl_mvsh
@@ -3938,26 +3232,12 @@ impl Arm {
         let tl_lengthening_pole = d.mvml_minus_1
             * (tl_isometric_torque * d.tl_pole_shape);
         let t46 = p.lengthening_pole_fraction * tl_lengthening_pole;
-        let tl_cc_velocity = R::if_else(
-            ph[TL].active,
-            || R::if_else(
-                tl_sec_torque_active.lt(tl_isometric_torque),
-                || {
-                    tl_bh * (tl_isometric_torque - t43)
-                        / (t43 + p.tl_mvsh * tl_isometric_torque)
-                },
-                || R::if_else(
-                    t45.lt(t46),
-                    || -(t44 * (t45 / (tl_lengthening_pole - t45))),
-                    || {
-                        -(t44
-                            * (d.pole_continuation_0
-                                + (t45 - t46)
-                                    / (d.pole_continuation_1 * tl_lengthening_pole)))
-                    },
-                ),
-            ),
-            || tl_angular_velocity,
+        let tl_cc_velocity = ::lanes::branch!(
+            ph[TL].active, ::lanes::branch!(tl_sec_torque_active.lt(tl_isometric_torque),
+            tl_bh * (tl_isometric_torque - t43) / (t43 + p.tl_mvsh *
+            tl_isometric_torque), ::lanes::branch!(t45.lt(t46), - (t44 * (t45 /
+            (tl_lengthening_pole - t45))), - (t44 * (d.pole_continuation_0 + (t45 - t46)
+            / (d.pole_continuation_1 * tl_lengthening_pole))))), tl_angular_velocity
         );
         let tl_sec_torque = R::select(ph[TL].active, tl_sec_torque_active, R::ZERO);
         let t47 = tl_angle + d.k66;
@@ -3968,26 +3248,21 @@ impl Arm {
             + p.bl_shoulder_ratio * y[ANGLE_SHOULDER];
         let bl_angular_velocity = p.bl_elbow_ratio * y[VELOCITY_ELBOW]
             + p.bl_shoulder_ratio * y[VELOCITY_SHOULDER];
-        let bl_activation = R::if_else(
-            ph[BL].active,
-            || ph[BL].base + ph[BL].amp * ((ph[BL].t0_s + t1) / ph[BL].tau_s).exp(),
-            || R::ZERO,
+        let bl_activation = ::lanes::branch!(
+            ph[BL].active, ph[BL].base + ph[BL].amp * ((ph[BL].t0_s + t1) / ph[BL].tau_s)
+            .exp(), R::ZERO
         );
         let bl_sec_stretch = bl_angle + y[CC_BL];
         let bl_sec_torque_active = bl_activation * d.bl_k1sec
             * (-1.0
-                + R::if_else(
-                    ph[BL].active,
-                    || (bl_sec_stretch * d.bl_k2sec).exp(),
-                    || R::ONE,
+                + ::lanes::branch!(
+                    ph[BL].active, (bl_sec_stretch * d.bl_k2sec).exp(), R::ONE
                 ));
         let t48 = p.elbow_flexion_sign * (-y[CC_BL] + d.k74) + d.k75;
         let t49 = p.bl_mmax_nm
             * (bl_activation
-                * (R::if_else(
-                    ph[BL].active,
-                    || (-(t48 / p.bl_mxsh_rad).powi(2)).exp(),
-                    || R::ZERO,
+                * (::lanes::branch!(
+                    ph[BL].active, (- (t48 / p.bl_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.bl_mxsl_per_rad * t48));
         let bl_isometric_torque = R::splat(d.bl_mh_floor).max(t49);
         let bl_bh = p.bl_mvsh
@@ -3999,26 +3274,12 @@ impl Arm {
         let bl_lengthening_pole = d.mvml_minus_1
             * (bl_isometric_torque * d.bl_pole_shape);
         let t53 = p.lengthening_pole_fraction * bl_lengthening_pole;
-        let bl_cc_velocity = R::if_else(
-            ph[BL].active,
-            || R::if_else(
-                bl_sec_torque_active.lt(bl_isometric_torque),
-                || {
-                    bl_bh * (bl_isometric_torque - t50)
-                        / (t50 + p.bl_mvsh * bl_isometric_torque)
-                },
-                || R::if_else(
-                    t52.lt(t53),
-                    || -(t51 * (t52 / (bl_lengthening_pole - t52))),
-                    || {
-                        -(t51
-                            * (d.pole_continuation_0
-                                + (t52 - t53)
-                                    / (d.pole_continuation_1 * bl_lengthening_pole)))
-                    },
-                ),
-            ),
-            || -bl_angular_velocity,
+        let bl_cc_velocity = ::lanes::branch!(
+            ph[BL].active, ::lanes::branch!(bl_sec_torque_active.lt(bl_isometric_torque),
+            bl_bh * (bl_isometric_torque - t50) / (t50 + p.bl_mvsh *
+            bl_isometric_torque), ::lanes::branch!(t52.lt(t53), - (t51 * (t52 /
+            (bl_lengthening_pole - t52))), - (t51 * (d.pole_continuation_0 + (t52 - t53)
+            / (d.pole_continuation_1 * bl_lengthening_pole))))), - bl_angular_velocity
         );
         let bl_sec_torque = R::select(ph[BL].active, bl_sec_torque_active, R::ZERO);
         let t54 = bl_angle + d.k74;

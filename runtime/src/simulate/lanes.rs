@@ -14,7 +14,7 @@
 //! [`crate::simulate::throw::simulate`]'s bit for bit when the scalar and lane functions compute the
 //! same floating-point values (tested in tests/lanes.rs).
 
-use lanes::F64s;
+use lanes::{F64s, Isa, Kernel};
 use model_spec::Model;
 use rosenbrock::lanes::{LaneSystem, LaneTask};
 use rosenbrock::{IntegrationError, Rosenbrock, Stats};
@@ -39,8 +39,61 @@ struct InLane<'m> {
     states: Vec<f64>,
 }
 
+/// The generated f, ∂f/∂y and ∂f/∂t over lanes as [`Kernel`]s, each compiled once per
+/// instruction-set level ([`Isa::run`] of the generated `…_inline` functions).
+struct Rhs<'a, const L: usize> {
+    arm: &'a Arm,
+    t: F64s<L>,
+    y: &'a [F64s<L>; DIM],
+    ph: &'a [MusclePhase<F64s<L>>; N_MUSCLES],
+    dy: &'a mut [F64s<L>; DIM],
+}
+
+impl<const L: usize> Kernel for Rhs<'_, L> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        self.arm.rhs_inline(self.t, self.y, self.ph, self.dy)
+    }
+}
+
+struct Jacobian<'a, const L: usize> {
+    arm: &'a Arm,
+    t: F64s<L>,
+    y: &'a [F64s<L>; DIM],
+    ph: &'a [MusclePhase<F64s<L>>; N_MUSCLES],
+    jac: &'a mut [F64s<L>; DIM * DIM],
+}
+
+impl<const L: usize> Kernel for Jacobian<'_, L> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        self.arm.jacobian_inline(self.t, self.y, self.ph, self.jac)
+    }
+}
+
+struct TimeDerivative<'a, const L: usize> {
+    arm: &'a Arm,
+    t: F64s<L>,
+    y: &'a [F64s<L>; DIM],
+    ph: &'a [MusclePhase<F64s<L>>; N_MUSCLES],
+    dfdt: &'a mut [F64s<L>; DIM],
+}
+
+impl<const L: usize> Kernel for TimeDerivative<'_, L> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        self.arm
+            .time_derivative_inline(self.t, self.y, self.ph, self.dfdt)
+    }
+}
+
 /// The compiled arm as a [`LaneSystem`]: a queue of throws of one parameter set.
 struct ArmLanes<'a, const L: usize> {
+    /// The instruction-set level the model functions run at.
+    isa: Isa,
     arm: &'a Arm,
     models: &'a [&'a Model],
     next: usize,
@@ -60,7 +113,13 @@ impl<const L: usize> ArmLanes<'_, L> {
 
 impl<const L: usize> LaneSystem<DIM, L> for ArmLanes<'_, L> {
     fn rhs(&self, t: F64s<L>, y: &[F64s<L>; DIM], dy: &mut [F64s<L>; DIM]) {
-        self.arm.rhs(t, y, &self.phases, dy);
+        self.isa.run(Rhs {
+            arm: self.arm,
+            t,
+            y,
+            ph: &self.phases,
+            dy,
+        });
     }
 
     fn jacobian(&self, t: F64s<L>, y: &[F64s<L>; DIM], jac: &mut [[F64s<L>; DIM]; DIM]) {
@@ -68,11 +127,23 @@ impl<const L: usize> LaneSystem<DIM, L> for ArmLanes<'_, L> {
             .as_flattened_mut()
             .try_into()
             .expect("DIM × DIM entries");
-        self.arm.jacobian(t, y, &self.phases, jac);
+        self.isa.run(Jacobian {
+            arm: self.arm,
+            t,
+            y,
+            ph: &self.phases,
+            jac,
+        });
     }
 
     fn time_derivative(&self, t: F64s<L>, y: &[F64s<L>; DIM], dfdt: &mut [F64s<L>; DIM]) {
-        self.arm.time_derivative(t, y, &self.phases, dfdt);
+        self.isa.run(TimeDerivative {
+            arm: self.arm,
+            t,
+            y,
+            ph: &self.phases,
+            dfdt,
+        });
     }
 
     fn fixed_sparsity(&self) -> bool {
@@ -165,7 +236,23 @@ pub fn simulate_lanes<const L: usize>(
     models: &[&Model],
     solver: &Rosenbrock,
 ) -> Vec<Result<Throw, ThrowError>> {
+    simulate_lanes_at::<L>(Isa::current(), arm, models, solver)
+}
+
+/// [`simulate_lanes`] with the lane arithmetic compiled for `isa` (one the CPU has,
+/// [`Isa::supported`]): the same numbers at every level, only the speed differs.
+///
+/// # Panics
+///
+/// If the CPU lacks `isa`.
+pub fn simulate_lanes_at<const L: usize>(
+    isa: Isa,
+    arm: &Arm,
+    models: &[&Model],
+    solver: &Rosenbrock,
+) -> Vec<Result<Throw, ThrowError>> {
     let mut system = ArmLanes::<L> {
+        isa,
         arm,
         models,
         next: 0,
@@ -173,7 +260,7 @@ pub fn simulate_lanes<const L: usize>(
         phases: [MusclePhase::default(); N_MUSCLES],
         results: vec![None; models.len()],
     };
-    solver.integrate_lanes::<DIM, N_JOINTS, L, _>(&mut system);
+    solver.integrate_lanes_at::<DIM, N_JOINTS, L, _>(isa, &mut system);
     system
         .results
         .into_iter()
