@@ -35,10 +35,10 @@ pub(crate) fn step_factor(
     previous: Option<(f64, f64)>,
 ) -> f64 {
     let bound = |f: f64| f.clamp(1.0 / o.fac_max, 1.0 / o.fac_min);
-    let mut fac = bound(err.powf(expo) / o.safety);
+    let mut fac = bound(step::pow(err, expo) / o.safety);
     if err <= 1.0 {
         if let Some((h_acc, err_acc)) = previous {
-            let gus = (h_acc / h) * (err * err / err_acc).powf(expo) / o.safety;
+            let gus = (h_acc / h) * step::pow(err * err / err_acc, expo) / o.safety;
             fac = fac.max(bound(gus));
         }
     }

@@ -14,6 +14,16 @@ use lanes::{Bool, Real};
 
 use crate::tableau::{DenseOutput, Tableau};
 
+/// `x^y` for `x ≥ 0` (step-size factors), as `exp(y · ln x)` with the lanes crate's
+/// kernels: within a few ulp of `f64::powf`, and the same bits on every CPU. glibc's
+/// `pow`, which `powf` calls, picks an implementation by CPU (with FMA or without) that
+/// can differ in the last bit, which would change step sizes, and so every number of a
+/// throw, from one machine to the next. Edge cases as `powf`'s for `x` in `[0, ∞]` and
+/// NaN: `0^y` is `0` (`y > 0`) or `∞` (`y < 0`), `∞^y` is `∞` or `0`, `1^y = 1` exactly.
+pub(crate) fn pow(x: f64, y: f64) -> f64 {
+    lanes::exp(y * lanes::ln(x))
+}
+
 /// `y += a · x`, one coefficient for all lanes.
 #[inline(always)]
 pub(crate) fn axpy<R: Real>(y: &mut [R], a: f64, x: &[R]) {
@@ -270,12 +280,38 @@ pub(crate) fn starting_step(h0: f64, d1: f64, d2: f64, cap: f64, order: u32) -> 
     let h1 = if dm <= 1e-15 {
         (h0 * 1e-3).max(1e-6)
     } else {
-        (0.01 / dm).powf(1.0 / (p + 1.0))
+        pow(0.01 / dm, 1.0 / (p + 1.0))
     };
     let h = (100.0 * h0).min(h1).min(cap);
     if h > 0.0 {
         h
     } else {
         fallback
+    }
+}
+
+#[cfg(test)]
+mod pow_tests {
+    use super::pow;
+
+    #[test]
+    fn pow_is_close_to_powf_and_keeps_its_edge_cases() {
+        for &x in &[1e-300, 1e-12, 0.003, 0.5, 0.999, 1.0, 1.5, 7.0, 1e10, 1e300] {
+            for &y in &[-0.5, -0.2, -1.0 / 6.0, 0.2, 0.25, 1.0 / 3.0] {
+                let (got, want) = (pow(x, y), f64::powf(x, y));
+                // The rounding of y · ln x is amplified by |y ln x| (up to 345 here).
+                let bound = 4e-16 * (1.0 + (y * x.ln()).abs());
+                assert!(
+                    ((got - want) / want).abs() < bound,
+                    "{x}^{y}: {got} against powf's {want}"
+                );
+            }
+        }
+        assert_eq!(pow(1.0, -0.2), 1.0);
+        assert_eq!(pow(0.0, 0.2), 0.0);
+        assert_eq!(pow(0.0, -0.2), f64::INFINITY);
+        assert_eq!(pow(f64::INFINITY, 0.2), f64::INFINITY);
+        assert_eq!(pow(f64::INFINITY, -0.2), 0.0);
+        assert!(pow(f64::NAN, 0.2).is_nan());
     }
 }

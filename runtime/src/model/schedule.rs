@@ -37,7 +37,8 @@ impl MusclePhase {
 
     /// Activation at time `t_s`.
     pub fn activation(&self, t_s: f64) -> f64 {
-        self.base + self.amp * (-(t_s - self.t0_s) / self.tau_s).exp()
+        // lanes::exp (as the generated code): the same bits on every CPU, unlike glibc's.
+        self.base + self.amp * lanes::exp(-(t_s - self.t0_s) / self.tau_s)
     }
 }
 
@@ -165,7 +166,7 @@ pub fn pieces(
                         .find(|(_, e)| matches!(e, Event::On(_)))
                         .map_or(f64::INFINITY, |(t, _)| *t);
                     if a_d > passive_below {
-                        let t_p = t + decay_tau_s * (a_d / passive_below).ln();
+                        let t_p = t + decay_tau_s * lanes::ln(a_d / passive_below);
                         if t_p < next_on {
                             events.insert(i + 1, (t_p, Event::Passive));
                         }

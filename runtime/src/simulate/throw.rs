@@ -486,8 +486,10 @@ pub fn judge<D: ArmDynamics>(
     Ok(Throw {
         release_time_s: traj.times_s[rk],
         range_m,
-        release_speed_m_s: vel[0].hypot(vel[1]),
-        release_angle_deg: vel[1].atan2(vel[0]).to_degrees(),
+        // IEEE operations and a portable atan2 (libm, musl's): glibc's hypot and atan2
+        // pick an implementation by CPU and could differ in the last bit between nodes.
+        release_speed_m_s: (vel[0] * vel[0] + vel[1] * vel[1]).sqrt(),
+        release_angle_deg: libm::atan2(vel[1], vel[0]).to_degrees(),
         release_position_m: if model.shoulder_joint == 0 {
             pos
         } else {

@@ -495,7 +495,7 @@ pub fn analyse<D: ArmDynamics>(
             let (p, v) = chain.point(y, e.segment, e.distance_m);
             e.position_m.push(p);
             e.velocity_m_s.push(v);
-            e.speed_m_s.push(v[0].hypot(v[1]));
+            e.speed_m_s.push((v[0] * v[0] + v[1] * v[1]).sqrt());
         }
     }
 
