@@ -813,42 +813,16 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
                 Sink::Outputs(_) => (quote!(), quote!(-> Outputs<R>)),
                 Sink::Tuple { ty, .. } => (quote!(), quote!(-> #ty)),
             };
-            if f.hot {
-                // Two functions: `NAME`, an ordinary function for every caller, and
-                // `NAME_inline`, its body always inlined, for the kernels that compile it
-                // at their own instruction set (`lanes::Isa::run`). Always inlining
-                // `NAME` itself would paste the whole body into every caller.
-                let inline_name = id_tok(&format!("{}_inline", f.name));
-                let args = if f.timed {
-                    quote!(t, y, ph,)
-                } else {
-                    quote!(y,)
-                };
-                let out_name = match &f.sink {
-                    Sink::Entries { out, .. } => {
-                        let out = id_tok(out);
-                        quote!(#out)
-                    }
-                    _ => quote!(),
-                };
-                let inline_doc = doc(&format!(
-                    "[`Arm::{}`], always inlined: for a kernel that compiles it at its own\n\
-                     instruction set (`lanes::Isa::run`).",
-                    f.name
-                ));
+            // The function with its body; a hot one (see `Function::hot`) is two
+            // functions: `NAME`, an ordinary function for every caller, and
+            // `NAME_inline`, its body always inlined, for the kernels that compile it at
+            // their own instruction set (`lanes::Isa::run`). Always inlining `NAME`
+            // itself would paste the whole body into every caller.
+            let with_body = |docs: TokenStream, inline: TokenStream, name: &Ident| {
                 quote! {
                     #docs
-                    #[inline]
+                    #inline
                     pub fn #name<R: Real>(&self, #timed #out_arg) #ret
-                    where
-                        f64: Scalar<R>,
-                    {
-                        self.#inline_name(#args #out_name)
-                    }
-
-                    #inline_doc
-                    #[inline(always)]
-                    pub fn #inline_name<R: Real>(&self, #timed #out_arg) #ret
                     where
                         f64: Scalar<R>,
                     {
@@ -856,18 +830,40 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
                         #stmts
                     }
                 }
+            };
+            if !f.hot {
+                return with_body(docs, quote!(#[inline]), &name);
+            }
+            let inline_name = id_tok(&format!("{}_inline", f.name));
+            let args = if f.timed {
+                quote!(t, y, ph,)
             } else {
-                quote! {
-                    #docs
-                    #[inline]
-                    pub fn #name<R: Real>(&self, #timed #out_arg) #ret
-                    where
-                        f64: Scalar<R>,
-                    {
-                        let (p, d) = (&self.p, &self.d);
-                        #stmts
-                    }
+                quote!(y,)
+            };
+            let out_name = match &f.sink {
+                Sink::Entries { out, .. } => {
+                    let out = id_tok(out);
+                    quote!(#out)
                 }
+                _ => quote!(),
+            };
+            let inline_doc = doc(&format!(
+                "[`Arm::{}`], always inlined: for a kernel that compiles it at its own\n\
+                 instruction set (`lanes::Isa::run`).",
+                f.name
+            ));
+            let always = with_body(inline_doc, quote!(#[inline(always)]), &inline_name);
+            quote! {
+                #docs
+                #[inline]
+                pub fn #name<R: Real>(&self, #timed #out_arg) #ret
+                where
+                    f64: Scalar<R>,
+                {
+                    self.#inline_name(#args #out_name)
+                }
+
+                #always
             }
         })
         .collect();

@@ -57,11 +57,7 @@ impl fmt::Display for IsaError {
                 f,
                 "{ISA_ENV}={} asks for a level this CPU does not have (it has: {})",
                 isa.name(),
-                Isa::supported()
-                    .iter()
-                    .map(|i| i.name())
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                Isa::supported_names()
             ),
         }
     }
@@ -107,8 +103,15 @@ impl Isa {
         }
     }
 
-    /// Whether the running CPU has this level.
+    /// Whether the running CPU has this level: detected once per process, so that
+    /// [`Isa::run`]'s check on every call is one load.
     pub fn is_supported(self) -> bool {
+        static SUPPORTED: OnceLock<[bool; 3]> = OnceLock::new();
+        SUPPORTED.get_or_init(|| Isa::ALL.map(Isa::detect))[self as usize]
+    }
+
+    /// The CPU's answer for this level (feature detection).
+    fn detect(self) -> bool {
         match self {
             Isa::Baseline => true,
             #[cfg(target_arch = "x86_64")]
@@ -122,7 +125,7 @@ impl Isa {
             }
             #[cfg(target_arch = "x86_64")]
             Isa::Avx512 => {
-                Isa::Avx2.is_supported()
+                Isa::Avx2.detect()
                     && std::arch::is_x86_feature_detected!("avx512f")
                     && std::arch::is_x86_feature_detected!("avx512bw")
                     && std::arch::is_x86_feature_detected!("avx512cd")
@@ -137,6 +140,15 @@ impl Isa {
     /// The levels the running CPU has, narrowest first.
     pub fn supported() -> Vec<Isa> {
         Isa::ALL.into_iter().filter(|i| i.is_supported()).collect()
+    }
+
+    /// [`Isa::supported`]'s names, comma-separated (`"baseline, avx2"`), for messages.
+    pub fn supported_names() -> String {
+        Isa::supported()
+            .iter()
+            .map(|i| i.name())
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 
     /// The widest level the running CPU has.

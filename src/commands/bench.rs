@@ -185,11 +185,7 @@ pub fn bench(a: &BenchArgs) -> Result<(), Failure> {
             println!(
                 "  lane kernels compiled for {} (this CPU has: {}; {} forces one)",
                 lanes::Isa::current(),
-                lanes::Isa::supported()
-                    .iter()
-                    .map(|i| i.name())
-                    .collect::<Vec<_>>()
-                    .join(", "),
+                lanes::Isa::supported_names(),
                 lanes::ISA_ENV
             );
         }

@@ -64,11 +64,7 @@ pub fn check(spec: Option<&Path>) -> Result<(), Failure> {
     println!(
         "  lane kernels: compiled for {} on this CPU (it has: {})",
         lanes::Isa::current(),
-        lanes::Isa::supported()
-            .iter()
-            .map(|i| i.name())
-            .collect::<Vec<_>>()
-            .join(", ")
+        lanes::Isa::supported_names()
     );
     Ok(())
 }
