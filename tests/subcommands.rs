@@ -1082,3 +1082,37 @@ fn a_throw_cut_short_says_it_released_at_the_end() {
         num(&v["range_m"])
     ));
 }
+
+#[test]
+fn throw_gradient_reports_d_range_by_the_experiment_files_keys() {
+    let plain = json(&["throw", "--json", "--rtol", "1e-6"]);
+    let v = json(&["throw", "--json", "--rtol", "1e-6", "--gradient"]);
+    // The throw itself is unchanged by asking for its gradient.
+    assert_eq!(
+        num(&v["range_m"]).to_bits(),
+        num(&plain["range_m"]).to_bits()
+    );
+    let g = v["gradient"].as_object().expect("a gradient object");
+    let keys: Vec<&str> = g.keys().map(|k| k.as_str()).collect();
+    for key in [
+        "SE.on_s", "SF.off_s", "EE.on_s", "EF.off_s", "WF.on_s", "WE.on_s", "WE.off_s",
+    ] {
+        assert!(num(&g[key]).is_finite(), "{key}: {}", g[key]);
+    }
+    // The onsets at t = 0 have only a one-sided derivative: null, with the reason.
+    assert!(g["SF.on_s"].is_null() && g["EF.on_s"].is_null(), "{keys:?}");
+    assert_eq!(
+        v["gradient_not_differentiable"]["SF.on_s"],
+        "at the start of the throw: only a later time exists"
+    );
+    // A margin per Table M3 limit (3 joints × 2 angles, 6 torques), with a derivative per
+    // time.
+    let margins = v["limit_margins"].as_array().unwrap();
+    assert_eq!(margins.len(), 12);
+    assert_eq!(margins[0]["limit"], "shoulder min_angle_rad");
+    assert_eq!(margins[0]["gradient"].as_object().unwrap().len(), 9);
+    // The text names the same numbers.
+    let text = ok(&["throw", "--rtol", "1e-6", "--gradient"]);
+    let se = line_of(&text, "SE.on_s");
+    assert_eq!(words(se)[2], format!("{:+.3}", num(&g["SE.on_s"])));
+}

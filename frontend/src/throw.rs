@@ -6,6 +6,7 @@ use std::path::Path;
 use model_spec::Model;
 use rosenbrock::{Method, Rosenbrock};
 use runtime::model::generated::arm::Arm;
+use runtime::simulate::gradient::{simulate_with_gradient, GradientSteps, ThrowGradient};
 use runtime::simulate::throw::{simulate, Detail, Throw};
 use runtime::study::analysis::{analyse, Analysis, ReleaseSummary};
 
@@ -75,6 +76,77 @@ pub fn throw_json(
         o.extend(e.clone());
     }
     Ok(v)
+}
+
+/// The derivatives of `model`'s throw range with respect to every on and off time of its
+/// schedule (`throw --gradient`), with the derivatives in the step control.
+pub fn throw_gradient(
+    path: &Path,
+    model: &Model,
+    arm: &Arm,
+    solver: &Rosenbrock,
+) -> Result<ThrowGradient, Failure> {
+    simulate_with_gradient(
+        model,
+        arm.clone(),
+        &model.schedule,
+        solver,
+        GradientSteps::Controlled,
+    )
+    .map_err(|e| {
+        if e.is_input() {
+            Failure::Input(format!("{}: {e}", path.display()))
+        } else {
+            Failure::Internal(format!(
+                "{}: the differentiated throw failed: {e}",
+                path.display()
+            ))
+        }
+    })
+}
+
+/// The `--json` keys of a gradient: `"gradient"`, d range_m / d time (m/s) by the names of
+/// experiment files (`SE.on_s`, `SF[1].off_s`), `null` where the range is not
+/// differentiable; `"gradient_not_differentiable"`, why, for those; `"limit_margins"`,
+/// each Table M3 limit's smallest margin before release (`"margin"`, in its unit;
+/// negative: passed), where (`"at_s"`) and its derivatives by the same keys
+/// (`"gradient"`, unit per s); `"gradient_work"`, the differentiated solves' integrator
+/// work.
+pub fn gradient_json(g: &ThrowGradient) -> serde_json::Value {
+    let mut values = serde_json::Map::new();
+    let mut why = serde_json::Map::new();
+    for t in &g.times {
+        values.insert(t.name.clone(), serde_json::json!(t.d_range_m_per_s));
+        if let Some(w) = t.why_not {
+            why.insert(t.name.clone(), serde_json::json!(w));
+        }
+    }
+    let margins: Vec<serde_json::Value> = g
+        .margins
+        .iter()
+        .map(|m| {
+            let gradient: serde_json::Map<String, serde_json::Value> = g
+                .times
+                .iter()
+                .zip(&m.gradient)
+                .map(|(t, d)| (t.name.clone(), serde_json::json!(d)))
+                .collect();
+            serde_json::json!({
+                "limit": m.limit.to_string(),
+                "unit": m.limit.unit(),
+                "margin": m.margin,
+                "at_s": m.at_s,
+                "gradient": gradient,
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "gradient": values,
+        "gradient_not_differentiable": why,
+        "limit_margins": margins,
+        "gradient_solves": g.solves,
+        "gradient_work": g.work,
+    })
 }
 
 /// Each muscle's schedule in words: `SE from 0.200 s`, `SF 0.000-0.100 s`, `WE off`.

@@ -7,6 +7,12 @@
 //! bit alike lane by lane. The generated arm model and the Rosenbrock driver are written
 //! that way.
 //!
+//! [`Dual<P>`](Dual) is a third [`Real`]: a forward-mode dual number, one simulation's
+//! value with its derivatives along `P` directions. Code written over `Real` (the
+//! generated model code, the Rosenbrock stage arithmetic) instantiated over it computes
+//! exact derivatives (the chain rule, no finite-difference step) alongside the values,
+//! for sensitivities, with each value bitwise what the `f64` instantiation computes.
+//!
 //! # Vectorisation
 //! Every operation is an `#[inline(always)]` loop over `0..L` on plain arrays; after
 //! inlining LLVM unrolls and vectorises these loops (packed `pd` instructions: `xmm` on
@@ -43,6 +49,7 @@
 //! size is rounded up to a multiple of 64 bytes (`F64s<1>`, `F64s<2>`, `F64s<4>` all take
 //! 64 bytes). For scalar code use the `f64` functions, not `F64s<1>`.
 
+mod dual;
 mod isa;
 mod kernels;
 mod ops;
@@ -50,6 +57,7 @@ mod real;
 mod scalar;
 mod vector;
 
+pub use dual::Dual;
 pub use isa::{Isa, IsaError, Kernel, ISA_ENV};
 pub use real::{Bool, Real, Scalar};
 pub use scalar::{cos, exp, ln, powi, sin, sin_cos};

@@ -115,14 +115,20 @@ impl Muscle {
     /// The muscle's angle Σ ratio·θ_joint from the joint angles `theta` (rad), or its
     /// angular velocity from the joint velocities. For a muscle crossing one joint this
     /// is exactly that joint's value (its ratio is 1).
-    pub fn angle(&self, theta: &[f64]) -> f64 {
+    ///
+    /// Generic over the number type so that a state carrying derivatives (dual numbers)
+    /// gets the same operations, and for `f64` the same bits.
+    pub fn angle<T>(&self, theta: &[T]) -> T
+    where
+        T: Copy + std::ops::Add<Output = T> + std::ops::Mul<f64, Output = T>,
+    {
         let (first, rest) = self
             .crossings
             .split_first()
             .expect("a muscle crosses a joint");
         rest.iter()
-            .fold(first.ratio * theta[first.joint], |acc, c| {
-                acc + c.ratio * theta[c.joint]
+            .fold(theta[first.joint] * first.ratio, |acc, c| {
+                acc + theta[c.joint] * c.ratio
             })
     }
 

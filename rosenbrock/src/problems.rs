@@ -8,6 +8,9 @@
 // fewer.
 #![allow(clippy::excessive_precision)]
 
+use lanes::{Dual, Real, Scalar};
+
+use crate::sensitivity::Sensitivities;
 use crate::system::System;
 
 /// A system with its initial value and its solution at `t_end`.
@@ -45,7 +48,40 @@ pub struct LinearStiff {
 const V: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [1.0, 1.0, 1.0]];
 const V_INV: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [-1.0, 1.0, 0.0], [0.0, -1.0, 1.0]];
 
+/// `A = V diag(λ) V⁻¹`, over any number type (the value and, over dual numbers, its
+/// derivatives with respect to λ).
+fn linear_stiff_matrix<R: Real>(lambda: [R; 3]) -> [[R; 3]; 3] {
+    std::array::from_fn(|i| {
+        std::array::from_fn(|j| {
+            let mut x = R::splat(0.0);
+            for k in 0..3 {
+                x += lambda[k] * V[i][k] * V_INV[k][j];
+            }
+            x
+        })
+    })
+}
+
 impl LinearStiff {
+    /// The system with eigenvalues `lambda` (and the same eigenvectors).
+    pub fn new(lambda: [f64; 3]) -> Self {
+        LinearStiff {
+            a: linear_stiff_matrix(lambda),
+            lambda,
+        }
+    }
+
+    /// The exact sensitivities `∂y_i/∂λ_k` (as `[i][k]`) from `y0` at time `t`:
+    /// `V diag(t e^{λ_k t}) V⁻¹ y₀`, column k.
+    pub fn exact_sensitivity(&self, y0: &[f64], t: f64) -> [[f64; 3]; 3] {
+        let w: Vec<f64> = (0..3)
+            .map(|i| (0..3).map(|j| V_INV[i][j] * y0[j]).sum::<f64>())
+            .collect();
+        std::array::from_fn(|i| {
+            std::array::from_fn(|k| V[i][k] * t * (self.lambda[k] * t).exp() * w[k])
+        })
+    }
+
     /// The exact solution from `y0` at time `t`.
     pub fn exact(&self, y0: &[f64], t: f64) -> Vec<f64> {
         let w: Vec<f64> = (0..3)
@@ -63,7 +99,11 @@ impl System for LinearStiff {
     }
     fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
         for i in 0..3 {
-            dy[i] = (0..3).map(|j| self.a[i][j] * y[j]).sum();
+            let mut x = 0.0;
+            for j in 0..3 {
+                x += self.a[i][j] * y[j];
+            }
+            dy[i] = x;
         }
     }
     fn jacobian(&self, _t: f64, _y: &[f64], jac: &mut [f64]) {
@@ -78,16 +118,32 @@ impl System for LinearStiff {
     }
 }
 
+/// Sensitivities with respect to the three eigenvalues λ.
+impl Sensitivities<3, 3> for LinearStiff {
+    fn rhs_dual(&self, _t: f64, y: &[Dual<3>; 3], dy: &mut [Dual<3>; 3]) {
+        let a = linear_stiff_matrix(std::array::from_fn(|k| Dual::variable(self.lambda[k], k)));
+        for i in 0..3 {
+            let mut x = Dual::splat(0.0);
+            for j in 0..3 {
+                x += a[i][j] * y[j];
+            }
+            dy[i] = x;
+        }
+    }
+    fn jacobian_dual(&self, _t: f64, _y: &[Dual<3>; 3], jac: &mut [[Dual<3>; 3]; 3]) {
+        let a = linear_stiff_matrix(std::array::from_fn(|k| Dual::variable(self.lambda[k], k)));
+        for i in 0..3 {
+            for j in 0..3 {
+                jac[j][i] = a[i][j];
+            }
+        }
+    }
+}
+
 /// [`LinearStiff`] on [0, 2] from y₀ = (1, 2, 3).
 pub fn linear_stiff() -> Problem<LinearStiff> {
     let lambda = [-1.0, -1000.0, -1e4];
-    let mut a = [[0.0; 3]; 3];
-    for (i, row) in a.iter_mut().enumerate() {
-        for (j, x) in row.iter_mut().enumerate() {
-            *x = (0..3).map(|k| V[i][k] * lambda[k] * V_INV[k][j]).sum();
-        }
-    }
-    let system = LinearStiff { a, lambda };
+    let system = LinearStiff::new(lambda);
     let y0 = vec![1.0, 2.0, 3.0];
     let y_end = system.exact(&y0, 2.0);
     Problem {
@@ -168,34 +224,63 @@ pub fn nonautonomous(lambda: f64) -> Problem<NonAutonomous> {
 /// y₃' =  3·10⁷ y₂²
 /// ```
 #[derive(Clone, Debug)]
-pub struct Robertson;
+pub struct Robertson {
+    /// The rate constants (0.04, 10⁴, 3·10⁷), the parameters of its sensitivities.
+    pub k: [f64; 3],
+}
+
+impl Robertson {
+    /// The rate constants of the test problem.
+    pub const RATES: [f64; 3] = [0.04, 1e4, 3e7];
+}
+
+/// Robertson's f with rate constants `k`, over any number type.
+fn robertson_rhs<R: Real>(k: [R; 3], y: &[R], dy: &mut [R]) {
+    let r1 = k[0] * y[0];
+    let r2 = k[1] * y[1] * y[2];
+    let r3 = k[2] * y[1] * y[1];
+    dy[0] = -r1 + r2;
+    dy[1] = r1 - r2 - r3;
+    dy[2] = r3;
+}
+
+/// Robertson's ∂f/∂y (column-major, `jac[i + 3 j]`) through `put(i, j, value)`.
+fn robertson_jacobian<R: Real>(k: [R; 3], y: &[R], mut put: impl FnMut(usize, usize, R))
+where
+    f64: Scalar<R>,
+{
+    put(0, 0, -k[0]);
+    put(1, 0, k[0]);
+    put(0, 1, k[1] * y[2]);
+    put(1, 1, -(k[1] * y[2]) - k[2] * 2.0 * y[1]);
+    put(2, 1, k[2] * 2.0 * y[1]);
+    put(0, 2, k[1] * y[1]);
+    put(1, 2, -(k[1] * y[1]));
+}
 
 impl System for Robertson {
     fn dim(&self) -> usize {
         3
     }
     fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
-        let r1 = 0.04 * y[0];
-        let r2 = 1e4 * y[1] * y[2];
-        let r3 = 3e7 * y[1] * y[1];
-        dy[0] = -r1 + r2;
-        dy[1] = r1 - r2 - r3;
-        dy[2] = r3;
+        robertson_rhs(self.k, y, dy);
     }
     fn jacobian(&self, _t: f64, y: &[f64], jac: &mut [f64]) {
-        // column 0: ∂/∂y₁
-        jac[0] = -0.04;
-        jac[1] = 0.04;
-        // column 1: ∂/∂y₂
-        jac[3] = 1e4 * y[2];
-        jac[4] = -1e4 * y[2] - 6e7 * y[1];
-        jac[5] = 6e7 * y[1];
-        // column 2: ∂/∂y₃
-        jac[6] = 1e4 * y[1];
-        jac[7] = -1e4 * y[1];
+        robertson_jacobian(self.k, y, |i, j, x| jac[i + 3 * j] = x);
     }
     fn is_autonomous(&self) -> bool {
         true
+    }
+}
+
+/// Sensitivities with respect to the three rate constants.
+impl Sensitivities<3, 3> for Robertson {
+    fn rhs_dual(&self, _t: f64, y: &[Dual<3>; 3], dy: &mut [Dual<3>; 3]) {
+        robertson_rhs(std::array::from_fn(|p| Dual::variable(self.k[p], p)), y, dy);
+    }
+    fn jacobian_dual(&self, _t: f64, y: &[Dual<3>; 3], jac: &mut [[Dual<3>; 3]; 3]) {
+        let k = std::array::from_fn(|p| Dual::variable(self.k[p], p));
+        robertson_jacobian(k, y, |i, j, x| jac[j][i] = x);
     }
 }
 
@@ -205,7 +290,9 @@ impl System for Robertson {
 pub fn robertson() -> Problem<Robertson> {
     Problem {
         name: "Robertson t=40",
-        system: Robertson,
+        system: Robertson {
+            k: Robertson::RATES,
+        },
         t0: 0.0,
         t_end: 40.0,
         y0: vec![1.0, 0.0, 0.0],
@@ -219,7 +306,9 @@ pub fn robertson() -> Problem<Robertson> {
 pub fn robertson_long() -> Problem<Robertson> {
     Problem {
         name: "Robertson t=1e11",
-        system: Robertson,
+        system: Robertson {
+            k: Robertson::RATES,
+        },
         t0: 0.0,
         t_end: 1e11,
         y0: vec![1.0, 0.0, 0.0],
@@ -433,6 +522,34 @@ impl System for Switched {
             y[2] = 0.0;
         } else {
             self.forcing = 0.0;
+        }
+    }
+}
+
+/// Sensitivity with respect to the switching time t_s, which moves the breakpoint and
+/// the reset of y₃ with it.
+impl Sensitivities<3, 1> for Switched {
+    fn rhs_dual(&self, _t: f64, y: &[Dual<1>; 3], dy: &mut [Dual<1>; 3]) {
+        dy[0] = y[0] * -2.0 + self.forcing;
+        dy[1] = (y[1] - self.forcing) * -1000.0;
+        dy[2] = Dual::splat(1.0);
+    }
+    fn jacobian_dual(&self, _t: f64, _y: &[Dual<1>; 3], jac: &mut [[Dual<1>; 3]; 3]) {
+        jac[0][0] = Dual::splat(-2.0);
+        jac[1][1] = Dual::splat(-1000.0);
+    }
+    fn breakpoint_sensitivity(&self, _k: usize) -> [f64; 1] {
+        [1.0]
+    }
+    fn enter_piece_dual(&mut self, t: f64, y: &mut [Dual<1>; 3]) {
+        let mut v = y.map(|d| d.re);
+        self.enter_piece(t, &mut v);
+        if t >= self.t_switch {
+            // y₃ = 0 whatever it was: its derivatives are zero too.
+            y[2] = Dual::splat(0.0);
+        }
+        for (d, x) in y.iter_mut().zip(v) {
+            d.re = x;
         }
     }
 }

@@ -208,29 +208,30 @@ pub(crate) fn stage_coefficients<R: Real, V: AsRef<[R]>, W: AsMut<[R]>>(
 }
 
 /// Cubic Hermite dense output through `(t, y, f0)` and `(t + h, y_new, f1)`, as the
-/// coefficients of [`dense_value`] (one solve).
-pub(crate) fn hermite_coefficients(
+/// coefficients of [`dense_value`] (one solve, over `f64` or dual numbers).
+pub(crate) fn hermite_coefficients<R: Real>(
     h: f64,
-    y: &[f64],
-    y_new: &[f64],
-    f0: &[f64],
-    f1: &[f64],
-    q: &mut [&mut [f64]; 3],
+    y: &[R],
+    y_new: &[R],
+    f0: &[R],
+    f1: &[R],
+    q: &mut [&mut [R]; 3],
 ) {
     for k in 0..y.len() {
         let delta = y_new[k] - y[k];
-        q[0][k] = h * f0[k] - delta;
-        q[1][k] = 2.0 * delta - h * f0[k] - h * f1[k];
-        q[2][k] = 0.0;
+        q[0][k] = f0[k] * h - delta;
+        q[1][k] = delta * 2.0 - f0[k] * h - f1[k] * h;
+        q[2][k] = R::splat(0.0);
     }
 }
 
 /// The dense-output value at `θ = (t_s − t)/h` of an accepted step from `y` to `y_new`
-/// with coefficients `q` (one solve): `(1−θ) y + θ (y_new + (1−θ)(q0 + θ (q1 + θ q2)))`.
-pub(crate) fn dense_value(th: f64, y: &[f64], y_new: &[f64], q: [&[f64]; 3], out: &mut [f64]) {
+/// with coefficients `q` (one solve, over `f64` or dual numbers):
+/// `(1−θ) y + θ (y_new + (1−θ)(q0 + θ (q1 + θ q2)))`.
+pub(crate) fn dense_value<R: Real>(th: f64, y: &[R], y_new: &[R], q: [&[R]; 3], out: &mut [R]) {
     let th1 = 1.0 - th;
     for k in 0..y.len() {
-        out[k] = th1 * y[k] + th * (y_new[k] + th1 * (q[0][k] + th * (q[1][k] + th * q[2][k])));
+        out[k] = y[k] * th1 + (y_new[k] + (q[0][k] + (q[1][k] + q[2][k] * th) * th) * th1) * th;
     }
 }
 

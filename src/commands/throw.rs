@@ -4,7 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use frontend::throw::{
-    schedule_text, simulate_throw, throw_json, DEFAULT_PER_INTERVAL, MAX_PER_INTERVAL,
+    gradient_json, schedule_text, simulate_throw, throw_gradient, throw_json, DEFAULT_PER_INTERVAL,
+    MAX_PER_INTERVAL,
 };
 use model_spec::Model;
 use rosenbrock::Method;
@@ -41,6 +42,11 @@ pub struct ThrowArgs {
     /// `--compare SE=0.15,EE=0.2,WF=0.22`.
     #[arg(long, value_name = "NAME=ON[:OFF],...")]
     pub compare: Vec<String>,
+    /// Also differentiate the range with respect to every on and off time of the schedule
+    /// (exact forward sensitivities, docs/gradients.md): a table, or `"gradient"` in the
+    /// --json object, keyed as in experiment files (`SE.on_s`, `SF.off_s`).
+    #[arg(long)]
+    pub gradient: bool,
 }
 
 pub fn throw(a: &ThrowArgs) -> Result<(), Failure> {
@@ -58,7 +64,17 @@ pub fn throw(a: &ThrowArgs) -> Result<(), Failure> {
     check_throw_args(a)?;
     let (th, an) = simulate_throw(&path, &model, &arm, &solver, a.per_interval)?;
     let at = an.at_release();
-    let json = throw_json(&path, &model, &th, &at, method, a.model.rtol())?;
+    let mut json = throw_json(&path, &model, &th, &at, method, a.model.rtol())?;
+    let gradient = if a.gradient {
+        Some(throw_gradient(&path, &model, &arm, &solver)?)
+    } else {
+        None
+    };
+    if let (Some(g), Some(o)) = (&gradient, json.as_object_mut()) {
+        if let Some(e) = gradient_json(g).as_object() {
+            o.extend(e.clone());
+        }
+    }
     if a.json {
         println!("{json}");
     } else {
@@ -67,6 +83,9 @@ pub fn throw(a: &ThrowArgs) -> Result<(), Failure> {
             throw_summary(&path, &model, &th, method, a.model.rtol())
         );
         print!("{}", release_analysis_text(&model, &at));
+        if let Some(g) = &gradient {
+            print!("{}", gradient_text(g));
+        }
     }
     if let Some(dir) = &a.out {
         let written = write_out(dir, &model, &an, &json)?;
@@ -87,6 +106,58 @@ pub fn throw(a: &ThrowArgs) -> Result<(), Failure> {
         }
     }
     Ok(())
+}
+
+/// `--gradient`'s table: d range / d time per schedule time.
+fn gradient_text(g: &runtime::simulate::gradient::ThrowGradient) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "  gradient    time          at (s)  d range/d time (m/s)"
+    );
+    for t in &g.times {
+        let d = match (t.d_range_m_per_s, t.why_not) {
+            (Some(d), _) => format!("{d:>+10.3}"),
+            (None, Some(why)) => format!("         -  ({why})"),
+            (None, None) => "         -".into(),
+        };
+        let _ = writeln!(s, "              {:<12} {:>7.3}  {d}", t.name, t.value_s);
+    }
+    let _ = writeln!(
+        s,
+        "  margins     limit                      margin   at (s)  largest d/d time"
+    );
+    for m in &g.margins {
+        // The time the margin is most sensitive to.
+        let (k, d) = m
+            .gradient
+            .iter()
+            .enumerate()
+            .fold(
+                (0, 0.0f64),
+                |b, (k, &d)| if d.abs() > b.1.abs() { (k, d) } else { b },
+            );
+        let _ = writeln!(
+            s,
+            "              {:<24} {:>+9.4} {:<4} {:>6.3}  {} {:+.3} {}/s",
+            m.limit.to_string(),
+            m.margin,
+            m.limit.unit(),
+            m.at_s,
+            g.times.get(k).map_or("-", |t| t.name.as_str()),
+            d,
+            m.limit.unit()
+        );
+    }
+    let _ = writeln!(
+        s,
+        "              ({} differentiated solve{}, {} steps; +1 m/s: 1 ms later gains 1 mm)",
+        g.solves,
+        if g.solves == 1 { "" } else { "s" },
+        g.work.steps_accepted
+    );
+    s
 }
 
 /// Work per muscle and Table R2-2's quantities per segment, at release.

@@ -6,6 +6,7 @@
 //! boundaries as breakpoints and, on entering a piece, switches phases and resets the CC
 //! angles the schedule says to reset.
 
+use lanes::{Dual, Real, Scalar};
 use model_spec::{Model, Muscle};
 
 use crate::model::schedule::{MusclePhase, Piece};
@@ -245,12 +246,180 @@ pub fn hold_locked(model: &Model, y0: &[f64], y: &mut [f64]) {
 /// joints (zero SEC stretch: c = s·θ_m, θ_m = Σ ratio·θ_joint). What [`ArmSystem`] and the
 /// lane integrator do at a breakpoint. `muscles` are the model's.
 pub fn reset_cc(muscles: &[Muscle], piece: &Piece, y: &mut [f64]) {
+    reset_cc_over(muscles, &piece.reset_cc, y);
+}
+
+/// [`reset_cc`] over a number type (a state with its derivatives), for the muscles
+/// flagged in `reset`: bitwise [`reset_cc`] for `f64`.
+pub fn reset_cc_over<R: Real>(muscles: &[Muscle], reset: &[bool], y: &mut [R])
+where
+    f64: Scalar<R>,
+{
     let n = (y.len() - muscles.len()) / 2;
-    for (m, &reset) in piece.reset_cc.iter().enumerate() {
+    for (m, &reset) in reset.iter().enumerate() {
         if reset {
             let mu = &muscles[m];
             y[2 * n + m] = mu.action_sign() * mu.angle(&y[..n]);
         }
+    }
+}
+
+/// Equations of motion that can also be evaluated over dual numbers carrying
+/// derivatives along `P` directions (of the state, and through the muscle phases, of
+/// schedule times): what a throw's gradient needs. The generated arm provides them,
+/// with the values bitwise its `f64` functions'; the hand-written reference does not.
+pub trait DualDynamics: ArmDynamics + Sized {
+    /// f over dual numbers.
+    fn rhs_dual<const P: usize>(
+        &self,
+        t: f64,
+        y: &[Dual<P>],
+        phases: &[MusclePhase<Dual<P>>],
+        dy: &mut [Dual<P>],
+    );
+    /// ∂f/∂y over dual numbers, column-major dim × dim (its derivative part is the
+    /// Jacobian's directional derivative). Arrives zeroed.
+    fn jacobian_dual<const P: usize>(
+        &self,
+        t: f64,
+        y: &[Dual<P>],
+        phases: &[MusclePhase<Dual<P>>],
+        jac: &mut [Dual<P>],
+    );
+    /// ∂f/∂t over dual numbers. Arrives zeroed.
+    fn time_derivative_dual<const P: usize>(
+        &self,
+        t: f64,
+        y: &[Dual<P>],
+        phases: &[MusclePhase<Dual<P>>],
+        dfdt: &mut [Dual<P>],
+    );
+    /// Each muscle's SEC + PEC torque (N·m, action frame) over dual numbers, as
+    /// [`ArmDynamics::muscle_torques`]: what the torque limits' margins need.
+    fn muscle_torques_dual<const P: usize>(
+        &self,
+        t: f64,
+        y: &[Dual<P>],
+        phases: &[MusclePhase<Dual<P>>],
+        torque_nm: &mut [Dual<P>],
+    );
+    /// Integrates `system` with the sensitivities of its state (from t = 0 to `end_s`,
+    /// sampling at `times`, the step control as `control` says), as
+    /// [`ArmDynamics::integrate`] does the plain system, with the same linear algebra (so
+    /// that with `SensitivityControl::ValuesOnly` the values and the steps are the plain
+    /// throw's, bit for bit).
+    fn integrate_dual<const P: usize>(
+        control: rosenbrock::SensitivityControl<P>,
+        system: &mut DualArmSystem<Self, P>,
+        solver: &rosenbrock::Rosenbrock,
+        y: &mut [Dual<P>],
+        end_s: f64,
+        times: &[f64],
+        observe: &mut dyn FnMut(f64, &[Dual<P>]),
+    ) -> Result<rosenbrock::Stats, rosenbrock::IntegrationError>;
+}
+
+/// An [`ArmSystem`] whose pieces carry the derivatives of their times and phases with
+/// respect to `P` schedule times ([`crate::model::schedule::pieces_over`]): the system a
+/// throw's gradient integrates with `rosenbrock::Rosenbrock::integrate_sensitivities`.
+#[derive(Debug, Clone)]
+pub struct DualArmSystem<D, const P: usize> {
+    /// The same system with the values of the pieces: what the step control sees.
+    pub plain: ArmSystem<D>,
+    pieces: Vec<Piece<Dual<P>>>,
+}
+
+impl<D: DualDynamics, const P: usize> DualArmSystem<D, P> {
+    /// `dynamics` are `model`'s equations; `pieces` a schedule's, over dual numbers.
+    pub fn new(model: &Model, dynamics: D, pieces: Vec<Piece<Dual<P>>>) -> Self {
+        let values = pieces.iter().map(piece_values).collect();
+        DualArmSystem {
+            plain: ArmSystem::new(model, dynamics, values),
+            pieces,
+        }
+    }
+
+    fn phases(&self) -> &[MusclePhase<Dual<P>>] {
+        &self.pieces[self.plain.current].muscles
+    }
+
+    /// The pieces, over dual numbers.
+    pub fn dual_pieces(&self) -> &[Piece<Dual<P>>] {
+        &self.pieces
+    }
+
+    /// f over dual numbers in the current piece.
+    pub fn rhs_dual(&self, t: f64, y: &[Dual<P>], dy: &mut [Dual<P>]) {
+        self.plain.dynamics.rhs_dual(t, y, self.phases(), dy)
+    }
+
+    /// ∂f/∂y over dual numbers in the current piece, column-major.
+    pub fn jacobian_dual(&self, t: f64, y: &[Dual<P>], jac: &mut [Dual<P>]) {
+        self.plain.dynamics.jacobian_dual(t, y, self.phases(), jac)
+    }
+
+    /// ∂f/∂t over dual numbers in the current piece.
+    pub fn time_derivative_dual(&self, t: f64, y: &[Dual<P>], dfdt: &mut [Dual<P>]) {
+        self.plain
+            .dynamics
+            .time_derivative_dual(t, y, self.phases(), dfdt)
+    }
+
+    /// ∂τ/∂p of breakpoint `k` (the start of piece k + 1), s per s.
+    pub fn breakpoint_sensitivity(&self, k: usize) -> [f64; P] {
+        self.pieces[k + 1].start_s.eps
+    }
+
+    /// On entering the piece at `t`: its phases, and the CC resets over dual numbers.
+    pub fn enter_piece_dual(&mut self, t: f64, y: &mut [Dual<P>]) {
+        self.plain.current = self.plain.piece_at(t);
+        let reset = &self.pieces[self.plain.current].reset_cc;
+        reset_cc_over(&self.plain.muscles, reset, y);
+    }
+}
+
+/// The values of a piece over dual numbers: bitwise the piece [`crate::model::schedule::pieces`]
+/// gives for the same schedule.
+fn piece_values<const P: usize>(p: &Piece<Dual<P>>) -> Piece {
+    Piece {
+        start_s: p.start_s.re,
+        end_s: p.end_s.re,
+        muscles: p
+            .muscles
+            .iter()
+            .map(|m| MusclePhase {
+                active: m.active,
+                base: m.base.re,
+                amp: m.amp.re,
+                t0_s: m.t0_s.re,
+                tau_s: m.tau_s.re,
+            })
+            .collect(),
+        reset_cc: p.reset_cc.clone(),
+    }
+}
+
+impl<D: ArmDynamics, const P: usize> rosenbrock::System for DualArmSystem<D, P> {
+    fn dim(&self) -> usize {
+        self.plain.dim()
+    }
+    fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) {
+        self.plain.rhs(t, y, dy)
+    }
+    fn jacobian(&self, t: f64, y: &[f64], jac: &mut [f64]) {
+        self.plain.jacobian(t, y, jac)
+    }
+    fn time_derivative(&self, t: f64, y: &[f64], fy: &[f64], dfdt: &mut [f64]) {
+        self.plain.time_derivative(t, y, fy, dfdt)
+    }
+    fn fixed_sparsity(&self) -> bool {
+        self.plain.fixed_sparsity()
+    }
+    fn breakpoints(&self) -> &[f64] {
+        self.plain.breakpoints()
+    }
+    fn enter_piece(&mut self, t: f64, y: &mut [f64]) {
+        self.plain.enter_piece(t, y)
     }
 }
 

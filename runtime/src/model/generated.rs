@@ -37,6 +37,90 @@ macro_rules! generated_model {
                 v.try_into().expect("a slice of the compiled arm's size")
             }
 
+            impl crate::model::dynamics::DualDynamics for Arm {
+                fn rhs_dual<const P: usize>(
+                    &self,
+                    t: f64,
+                    y: &[lanes::Dual<P>],
+                    ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
+                    dy: &mut [lanes::Dual<P>],
+                ) {
+                    Arm::rhs(self, lanes::Dual::constant(t), sized(y), sized(ph), sized_mut(dy))
+                }
+                fn jacobian_dual<const P: usize>(
+                    &self,
+                    t: f64,
+                    y: &[lanes::Dual<P>],
+                    ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
+                    jac: &mut [lanes::Dual<P>],
+                ) {
+                    Arm::jacobian(self, lanes::Dual::constant(t), sized(y), sized(ph), sized_mut(jac))
+                }
+                fn time_derivative_dual<const P: usize>(
+                    &self,
+                    t: f64,
+                    y: &[lanes::Dual<P>],
+                    ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
+                    dfdt: &mut [lanes::Dual<P>],
+                ) {
+                    Arm::time_derivative(self, lanes::Dual::constant(t), sized(y), sized(ph), sized_mut(dfdt))
+                }
+                fn muscle_torques_dual<const P: usize>(
+                    &self,
+                    t: f64,
+                    y: &[lanes::Dual<P>],
+                    ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
+                    torque_nm: &mut [lanes::Dual<P>],
+                ) {
+                    Arm::muscle_torques(self, lanes::Dual::constant(t), sized(y), sized(ph), sized_mut(torque_nm))
+                }
+                fn integrate_dual<const P: usize>(
+                    control: rosenbrock::SensitivityControl<P>,
+                    system: &mut crate::model::dynamics::DualArmSystem<Self, P>,
+                    solver: &rosenbrock::Rosenbrock,
+                    y: &mut [lanes::Dual<P>],
+                    end_s: f64,
+                    times: &[f64],
+                    observe: &mut dyn FnMut(f64, &[lanes::Dual<P>]),
+                ) -> Result<rosenbrock::Stats, rosenbrock::IntegrationError> {
+                    // The plain throw's linear algebra (ArmDynamics::integrate), so that the
+                    // values and the steps are bitwise its own.
+                    solver.integrate_sensitivities::<
+                        rosenbrock::linalg::MechanicalBlocks<DIM, N_JOINTS>, _, _, DIM, P,
+                    >(control, system, 0.0, sized_mut(y), end_s, times, |t, y| observe(t, y))
+                }
+            }
+
+            impl<const P: usize> rosenbrock::Sensitivities<DIM, P>
+                for crate::model::dynamics::DualArmSystem<Arm, P>
+            {
+                fn rhs_dual(&self, t: f64, y: &[lanes::Dual<P>; DIM], dy: &mut [lanes::Dual<P>; DIM]) {
+                    crate::model::dynamics::DualArmSystem::rhs_dual(self, t, y, dy)
+                }
+                fn jacobian_dual(
+                    &self,
+                    t: f64,
+                    y: &[lanes::Dual<P>; DIM],
+                    jac: &mut [[lanes::Dual<P>; DIM]; DIM],
+                ) {
+                    crate::model::dynamics::DualArmSystem::jacobian_dual(self, t, y, jac.as_flattened_mut())
+                }
+                fn time_derivative_dual(
+                    &self,
+                    t: f64,
+                    y: &[lanes::Dual<P>; DIM],
+                    dfdt: &mut [lanes::Dual<P>; DIM],
+                ) {
+                    crate::model::dynamics::DualArmSystem::time_derivative_dual(self, t, y, dfdt)
+                }
+                fn breakpoint_sensitivity(&self, k: usize) -> [f64; P] {
+                    crate::model::dynamics::DualArmSystem::breakpoint_sensitivity(self, k)
+                }
+                fn enter_piece_dual(&mut self, t: f64, y: &mut [lanes::Dual<P>; DIM]) {
+                    crate::model::dynamics::DualArmSystem::enter_piece_dual(self, t, y)
+                }
+            }
+
             impl super::ArmDynamics for Arm {
                 fn n_joints(&self) -> usize {
                     N_JOINTS

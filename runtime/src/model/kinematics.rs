@@ -2,7 +2,7 @@
 //! docs/model.md for any number of segments. x forward, y up (m); absolute angles φ from
 //! the vertical, positive toward +x.
 
-use lanes::F64s;
+use lanes::{F64s, Real, Scalar};
 use model_spec::Model;
 
 /// A 2-vector (m, m/s or m/s²).
@@ -88,8 +88,17 @@ impl Chain {
         &self,
         y: impl Fn(usize) -> F64s<L>,
     ) -> ([F64s<L>; 2], [F64s<L>; 2]) {
+        self.ball_over(y)
+    }
+
+    /// [`Chain::ball_lanes`] over any number type: `f64`, lanes, or dual numbers carrying
+    /// the state's derivatives (a throw's gradient).
+    pub fn ball_over<R: Real>(&self, y: impl Fn(usize) -> R) -> ([R; 2], [R; 2])
+    where
+        f64: Scalar<R>,
+    {
         let n = self.n();
-        let zero = F64s::splat(0.0);
+        let zero = R::splat(0.0);
         let (mut p, mut v) = ([zero; 2], [zero; 2]);
         let (mut phi, mut w) = (zero, zero);
         for i in 0..n {
@@ -159,9 +168,62 @@ pub fn projectile_range(pos: Vec2, vel: Vec2, gravity_m_s2: f64, plane_below_m: 
     vx * flight_s
 }
 
+/// The partial derivatives of [`projectile_range`] with respect to the release position
+/// and velocity, `(∂r/∂pos, ∂r/∂vel)` (m/m, m/(m/s)), where the range is finite and
+/// smooth. With `H = pos_y + plane`, `D = vy² + 2gH`, flight time `T = (vy + √D)/g` and
+/// range `vx T`: `∂r/∂vx = T`, `∂r/∂vy = vx (1 + vy/√D)/g`, `∂r/∂pos_y = vx/√D`; without
+/// gravity `T = −H/vy`.
+pub fn projectile_range_gradient(
+    pos: Vec2,
+    vel: Vec2,
+    gravity_m_s2: f64,
+    plane_below_m: f64,
+) -> (Vec2, Vec2) {
+    let height = pos[1] + plane_below_m;
+    let (vx, vy) = (vel[0], vel[1]);
+    if gravity_m_s2 > 0.0 {
+        let root = (vy * vy + 2.0 * gravity_m_s2 * height).sqrt();
+        let flight_s = (vy + root) / gravity_m_s2;
+        (
+            [0.0, vx / root],
+            [flight_s, vx * (1.0 + vy / root) / gravity_m_s2],
+        )
+    } else {
+        let flight_s = -height / vy;
+        ([0.0, -vx / vy], [flight_s, vx * height / (vy * vy)])
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_range_gradient_is_the_derivative_of_the_range() {
+        for (pos, vel, g) in [
+            ([0.3, 0.4], [12.0, 5.0], 9.81),
+            ([-0.2, -0.6], [20.0, -3.0], 9.81),
+            ([0.1, 0.5], [8.0, -2.0], 0.0),
+        ] {
+            let (dp, dv) = projectile_range_gradient(pos, vel, g, 2.0);
+            let r = |p: Vec2, v: Vec2| projectile_range(p, v, g, 2.0);
+            let h = 1e-6;
+            let cd = |f: &dyn Fn(f64) -> f64| (f(h) - f(-h)) / (2.0 * h);
+            let want = [
+                cd(&|e| r([pos[0] + e, pos[1]], vel)),
+                cd(&|e| r([pos[0], pos[1] + e], vel)),
+                cd(&|e| r(pos, [vel[0] + e, vel[1]])),
+                cd(&|e| r(pos, [vel[0], vel[1] + e])),
+            ];
+            let got = [dp[0], dp[1], dv[0], dv[1]];
+            for (g_, w) in got.iter().zip(want) {
+                assert!(
+                    (g_ - w).abs() < 1e-7 * (1.0 + w.abs()),
+                    "{got:?} against {want:?}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn range_of_hand_computed_projectiles() {

@@ -5,7 +5,7 @@
 //! steps exactly onto each piece boundary, so no stage ever sees another piece's regime.
 //! See docs/model.md, "Schedule and pieces".
 
-use lanes::Real;
+use lanes::{Real, Scalar};
 use model_spec::{Activation, Model};
 
 /// One muscle's state of activation within one piece: of one throw (`R = f64`), or of
@@ -50,6 +50,12 @@ impl<R: Real> Default for MusclePhase<R> {
 }
 
 impl<R: Real> MusclePhase<R> {
+    /// Activation at time `t_s`, over the number type (bitwise
+    /// [`MusclePhase::activation`] for `f64`).
+    pub fn activation_at(&self, t_s: R) -> R {
+        self.base + self.amp * (-(t_s - self.t0_s) / self.tau_s).exp()
+    }
+
     /// Lane l holds `phase(l)`.
     #[inline]
     pub fn from_fn<'a>(phase: impl Fn(usize) -> &'a MusclePhase) -> Self {
@@ -79,15 +85,17 @@ impl<R: Real> MusclePhase<R> {
     }
 }
 
-/// A time interval over which the system is smooth.
+/// A time interval over which the system is smooth: of one throw (`R = f64`), or with
+/// the derivatives of its times and phases with respect to schedule times
+/// (`R = lanes::Dual<P>`, see [`pieces_over`]).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Piece {
+pub struct Piece<R: Real = f64> {
     /// s.
-    pub start_s: f64,
+    pub start_s: R,
     /// s.
-    pub end_s: f64,
+    pub end_s: R,
     /// One per muscle, in the model's muscle order.
-    pub muscles: Vec<MusclePhase>,
+    pub muscles: Vec<MusclePhase<R>>,
     /// Per muscle: its CC angle goes back to its joint (zero SEC stretch) on entering
     /// the piece (an onset from rest, or the return to passive).
     pub reset_cc: Vec<bool>,
@@ -95,6 +103,18 @@ pub struct Piece {
 
 /// Per muscle, its activations (sorted, disjoint): what `--muscle NAME=ON[:OFF]` edits.
 pub type Schedule = Vec<Vec<Activation>>;
+
+/// One activation with its times over a number type: [`Activation`]'s, or dual numbers
+/// seeded to differentiate with respect to them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimedActivation<R> {
+    /// s.
+    pub on_s: R,
+    /// s; `None`: on to the end.
+    pub off_s: Option<R>,
+    /// The level the activation rises toward (0..1).
+    pub level: f64,
+}
 
 /// What happens to one muscle at one time.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -115,12 +135,45 @@ pub fn pieces(
     decay_tau_s: f64,
     passive_below: f64,
 ) -> Vec<Piece> {
+    let timed: Vec<Vec<TimedActivation<f64>>> = schedule
+        .iter()
+        .map(|acts| {
+            acts.iter()
+                .map(|a| TimedActivation {
+                    on_s: a.on_s,
+                    off_s: a.off_s,
+                    level: a.level,
+                })
+                .collect()
+        })
+        .collect();
+    pieces_over(&timed, end_s, rise_tau_s, decay_tau_s, passive_below)
+}
+
+/// [`pieces`] over a number type: with `R = lanes::Dual<P>` and the schedule's times
+/// seeded, every piece boundary (an onset, an offset, a passive switch) and every phase
+/// coefficient carries its derivatives with respect to those times; the values are
+/// bitwise [`pieces`]'s. The decisions (the order of events, whether a muscle goes
+/// passive before its next onset) are taken on the values; where two events coincide
+/// the boundary takes the first one's derivatives (the throw is not differentiable
+/// there).
+pub fn pieces_over<R: Real>(
+    schedule: &[Vec<TimedActivation<R>>],
+    end_s: f64,
+    rise_tau_s: f64,
+    decay_tau_s: f64,
+    passive_below: f64,
+) -> Vec<Piece<R>>
+where
+    f64: Scalar<R>,
+{
+    let value = |x: R| x.lane(0);
     // Per muscle: its events in time order, with the phase that starts at each and
     // whether the CC angle resets there.
-    let mut timeline: Vec<Vec<(f64, MusclePhase, bool)>> = Vec::with_capacity(schedule.len());
+    let mut timeline: Vec<Vec<(R, MusclePhase<R>, bool)>> = Vec::with_capacity(schedule.len());
     for acts in schedule {
-        let mut events: Vec<(f64, Event)> = Vec::new();
-        let mut phase = MusclePhase::PASSIVE;
+        let mut events: Vec<(R, Event)> = Vec::new();
+        let mut phase = MusclePhase::<R>::default();
         let mut reset;
         let mut out = Vec::new();
         for act in acts {
@@ -132,51 +185,52 @@ pub fn pieces(
         let mut i = 0;
         while i < events.len() {
             let (t, ev) = events[i];
+            let active = lanes::Bool::lane(phase.active, 0);
             match ev {
                 Event::On(level) => {
-                    let a0 = if phase.active {
-                        phase.activation(t)
+                    let a0 = if active {
+                        phase.activation_at(t)
                     } else {
-                        0.0
+                        R::splat(0.0)
                     };
-                    reset = !phase.active;
+                    reset = !active;
                     // ACT = level − (level − a0)·exp(−(t − t_a)/τa): the thesis's rise for
                     // level 1, bit for bit.
                     phase = MusclePhase {
-                        active: true,
-                        base: level,
+                        active: lanes::Bool::splat(true),
+                        base: R::splat(level),
                         amp: -(level - a0),
                         t0_s: t,
-                        tau_s: rise_tau_s,
+                        tau_s: R::splat(rise_tau_s),
                     };
                 }
                 Event::Off => {
-                    let a_d = phase.activation(t);
+                    let a_d = phase.activation_at(t);
                     reset = false;
                     phase = MusclePhase {
-                        active: true,
-                        base: 0.0,
+                        active: lanes::Bool::splat(true),
+                        base: R::splat(0.0),
                         amp: a_d,
                         t0_s: t,
-                        tau_s: decay_tau_s,
+                        tau_s: R::splat(decay_tau_s),
                     };
                     // The passive switch, in closed form, if it comes before the next onset.
                     let next_on = events[i + 1..]
                         .iter()
                         .find(|(_, e)| matches!(e, Event::On(_)))
-                        .map_or(f64::INFINITY, |(t, _)| *t);
-                    if a_d > passive_below {
-                        let t_p = t + decay_tau_s * lanes::ln(a_d / passive_below);
-                        if t_p < next_on {
+                        .map_or(f64::INFINITY, |(t, _)| value(*t));
+                    if value(a_d) > passive_below {
+                        let t_p = t + (a_d / passive_below).ln() * decay_tau_s;
+                        if value(t_p) < next_on {
                             events.insert(i + 1, (t_p, Event::Passive));
                         }
-                    } else if t < next_on {
+                    } else if value(t) < next_on {
                         events.insert(i + 1, (t, Event::Passive));
                     }
                 }
                 Event::Passive => {
                     reset = true;
-                    phase = MusclePhase::PASSIVE;
+                    phase = MusclePhase::default();
                 }
             }
             out.push((t, phase, reset));
@@ -185,18 +239,19 @@ pub fn pieces(
         timeline.push(out);
     }
 
-    // Breakpoints: every event time inside (0, end).
-    let mut cuts: Vec<f64> = timeline
+    // Breakpoints: every event time inside (0, end), each once (the first event's, on
+    // ties: a stable sort).
+    let mut cuts: Vec<R> = timeline
         .iter()
         .flatten()
         .map(|(t, ..)| *t)
-        .filter(|&t| t > 0.0 && t < end_s)
+        .filter(|&t| value(t) > 0.0 && value(t) < end_s)
         .collect();
-    cuts.sort_by(f64::total_cmp);
-    cuts.dedup();
-    let mut bounds = vec![0.0];
+    cuts.sort_by(|a, b| value(*a).total_cmp(&value(*b)));
+    cuts.dedup_by(|a, b| value(*a) == value(*b));
+    let mut bounds = vec![R::splat(0.0)];
     bounds.extend(cuts);
-    bounds.push(end_s);
+    bounds.push(R::splat(end_s));
 
     bounds
         .windows(2)
@@ -206,17 +261,17 @@ pub fn pieces(
                 .iter()
                 .map(|events| {
                     // The phase in force at `start`: the last event at or before it.
-                    let mut current = (MusclePhase::PASSIVE, false);
+                    let mut current = (MusclePhase::default(), false);
                     let mut set_at = f64::NEG_INFINITY;
                     for &(t, p, reset) in events {
-                        if t <= start {
+                        if value(t) <= value(start) {
                             current = (p, reset);
-                            set_at = t;
+                            set_at = value(t);
                         }
                     }
                     // A reset applies only on entering the piece where the event happened
                     // (an onset at t = 0 counts as the first piece's).
-                    (current.0, current.1 && set_at == start)
+                    (current.0, current.1 && set_at == value(start))
                 })
                 .unzip();
             Piece {

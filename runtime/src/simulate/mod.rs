@@ -2,5 +2,6 @@
 //! limits), and many throws integrated at once in SIMD lanes, bit for bit as one at a
 //! time ([`lanes`]).
 
+pub mod gradient;
 pub mod lanes;
 pub mod throw;

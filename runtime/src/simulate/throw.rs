@@ -104,6 +104,20 @@ pub struct Work {
     pub lu_factorizations: usize,
 }
 
+/// The work of two solves together (a throw and its gradient's solves).
+impl std::ops::Add for Work {
+    type Output = Work;
+    fn add(self, o: Work) -> Work {
+        Work {
+            steps_accepted: self.steps_accepted + o.steps_accepted,
+            steps_rejected: self.steps_rejected + o.steps_rejected,
+            rhs_evals: self.rhs_evals + o.rhs_evals,
+            jacobian_evals: self.jacobian_evals + o.jacobian_evals,
+            lu_factorizations: self.lu_factorizations + o.lu_factorizations,
+        }
+    }
+}
+
 impl From<rosenbrock::Stats> for Work {
     fn from(s: rosenbrock::Stats) -> Self {
         Work {

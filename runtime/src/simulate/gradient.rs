@@ -1,0 +1,462 @@
+//! A throw with the exact derivative of its range with respect to every on and off time
+//! of its schedule (docs/gradients.md).
+//!
+//! The schedule's times are seeded as dual numbers ([`lanes::Dual`]); the pieces they cut
+//! carry the derivatives of their boundaries and phase coefficients
+//! ([`pieces_over`]); the generated equations evaluated over dual numbers give f, its
+//! Jacobian and ∂f/∂t with their derivatives; and
+//! `rosenbrock::Rosenbrock::integrate_sensitivities` carries the state's derivatives
+//! through the discrete Rosenbrock scheme, with the jump terms of the moving piece
+//! boundaries. At the release sample the chain rule through the ball's position and
+//! velocity and the projectile's range gives d range / d time.
+//!
+//! The derivatives take part in the step control ([`TIME_SCALE_S`]; with the values
+//! alone choosing the steps they are the exact derivatives of the computed throw but can
+//! be far from the derivatives of the exact one, docs/gradients.md), so the
+//! differentiated solve takes its own steps; the throw reported beside the gradient is
+//! the plain one ([`crate::simulate::throw::simulate`]), run as well.
+//!
+//! Up to [`MAX_DIRECTIONS`] times are differentiated in one solve (dual numbers of 4, 8,
+//! 12 or 16 directions, the smallest that fits); more take one solve per 16.
+
+use lanes::{Dual, Real};
+use model_spec::{LimitsJudged, Model};
+use rosenbrock::{Rosenbrock, SensitivityControl};
+use serde::Serialize;
+
+use crate::model::dynamics::{initial_state, piece_at, DualArmSystem, DualDynamics};
+use crate::model::kinematics::{projectile_range_gradient, Chain};
+use crate::model::schedule::{pieces_over, Schedule, TimedActivation};
+use crate::simulate::throw::{
+    judge, sample_times, shoulder_origin, simulate, Detail, Limit, Throw, ThrowError, Trajectory,
+};
+
+/// Schedule times differentiated in one solve, at most.
+pub const MAX_DIRECTIONS: usize = 16;
+
+/// A typical change of a schedule time (s), the parameter scale of the derivatives' error
+/// in the step control (`SensitivityControl::Included`): the error of `0.01 s · ∂y/∂t_on`
+/// is weighted as the state's own. 10 ms is the order of the thesis's timing grids (5 to
+/// 25 ms) and of the activation's rise (τa = 5 ms). Measured on the bundled arm with a
+/// random schedule (docs/gradients.md): at rtol 1e-6 the gradient agrees with the
+/// converged one (rtol 1e-13) to 3e-5 relative with 0.01 s, to 4e-4 with 1 ms; with the
+/// values alone choosing the steps, d range/d EE.on_s came out −1042 m/s against 30.3.
+pub const TIME_SCALE_S: f64 = 0.01;
+
+/// How the differentiated solve chooses its steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum GradientSteps {
+    /// The derivatives in the error norm, each time scaled by [`TIME_SCALE_S`]: an
+    /// accurate gradient (the default).
+    #[default]
+    Controlled,
+    /// The values alone: the plain throw's steps, bit for bit, and the exact derivative of
+    /// that computed throw, which at a loose tolerance can be far from the derivative of
+    /// the exact throw.
+    ValuesOnly,
+}
+
+/// Which time of an activation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeKind {
+    /// `on_s`.
+    On,
+    /// `off_s`.
+    Off,
+}
+
+/// One on or off time of a schedule: of activation `activation` (from 0) of muscle
+/// `muscle` (the model's order).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ScheduleTime {
+    pub muscle: usize,
+    pub activation: usize,
+    pub kind: TimeKind,
+}
+
+impl ScheduleTime {
+    /// The name experiment files use: `SE.on_s`, `SF.off_s`, `SF[1].on_s`.
+    pub fn key(&self, model: &Model) -> String {
+        let name = &model.muscles[self.muscle].name;
+        let which = match self.kind {
+            TimeKind::On => "on_s",
+            TimeKind::Off => "off_s",
+        };
+        if self.activation == 0 {
+            format!("{name}.{which}")
+        } else {
+            format!("{name}[{}].{which}", self.activation)
+        }
+    }
+
+    /// Its value in `schedule` (s).
+    pub fn value(&self, schedule: &Schedule) -> f64 {
+        let a = &schedule[self.muscle][self.activation];
+        match self.kind {
+            TimeKind::On => a.on_s,
+            TimeKind::Off => a.off_s.expect("an off time that exists"),
+        }
+    }
+
+    /// `schedule` with this time set to `x` (s).
+    pub fn set(&self, schedule: &mut Schedule, x: f64) {
+        let a = &mut schedule[self.muscle][self.activation];
+        match self.kind {
+            TimeKind::On => a.on_s = x,
+            TimeKind::Off => a.off_s = Some(x),
+        }
+    }
+}
+
+/// Every on and off time of `schedule`, muscle by muscle, activation by activation.
+pub fn schedule_times(schedule: &Schedule) -> Vec<ScheduleTime> {
+    let mut out = Vec::new();
+    for (muscle, acts) in schedule.iter().enumerate() {
+        for (activation, a) in acts.iter().enumerate() {
+            out.push(ScheduleTime {
+                muscle,
+                activation,
+                kind: TimeKind::On,
+            });
+            if a.off_s.is_some() {
+                out.push(ScheduleTime {
+                    muscle,
+                    activation,
+                    kind: TimeKind::Off,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// d range / d time for one schedule time.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TimeDerivative {
+    /// As in experiment files: `SE.on_s`.
+    pub name: String,
+    /// The time (s).
+    pub value_s: f64,
+    /// d range_m / d time (m/s); `None` where the range is not differentiable in it (see
+    /// `why_not`).
+    pub d_range_m_per_s: Option<f64>,
+    /// Why there is no derivative: the time is at the start or past the end of the throw
+    /// (only a one-sided change exists), or coincides with another event of the schedule.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub why_not: Option<&'static str>,
+}
+
+/// How far a throw stays from one Table M3 limit, and how that changes with the times.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LimitMargin {
+    pub limit: Limit,
+    /// The smallest distance to the limit over the judged samples (up to release, or the
+    /// whole run as the spec's `limits_judged` says), in the limit's unit (rad, N·m):
+    /// negative where the limit is passed.
+    pub margin: f64,
+    /// The sample where it is smallest (s).
+    pub at_s: f64,
+    /// d margin / d time at that sample, one per time of [`schedule_times`] (unit per s).
+    pub gradient: Vec<f64>,
+}
+
+/// A throw and the derivatives of its range.
+#[derive(Debug, Clone)]
+pub struct ThrowGradient {
+    /// The plain throw ([`crate::simulate::throw::simulate`]).
+    pub throw: Throw,
+    /// One per time of [`schedule_times`], in that order.
+    pub times: Vec<TimeDerivative>,
+    /// One per Table M3 limit: each joint's two angle limits (proximal to distal), then
+    /// each muscle's torque limit. From the (first) differentiated solve's samples.
+    pub margins: Vec<LimitMargin>,
+    /// Differentiated solves run (one per [`MAX_DIRECTIONS`] times), and their work.
+    pub solves: usize,
+    pub work: crate::simulate::throw::Work,
+}
+
+/// Why a time has no two-sided derivative, if it has none.
+fn not_differentiable(t: &ScheduleTime, schedule: &Schedule, end_s: f64) -> Option<&'static str> {
+    let x = t.value(schedule);
+    if x <= 0.0 {
+        return Some("at the start of the throw: only a later time exists");
+    }
+    if x >= end_s {
+        return Some("at or after the end of the throw: it changes nothing");
+    }
+    let coincides = schedule_times(schedule)
+        .iter()
+        .filter(|o| *o != t)
+        .any(|o| o.value(schedule) == x);
+    coincides.then_some("coincides with another on or off time: a kink")
+}
+
+/// Simulates one throw of `model` under `schedule` and differentiates its range with
+/// respect to every on and off time (module docs). Fails as the plain throw fails.
+pub fn simulate_with_gradient<D: DualDynamics + Clone>(
+    model: &Model,
+    dynamics: D,
+    schedule: &Schedule,
+    solver: &Rosenbrock,
+    steps: GradientSteps,
+) -> Result<ThrowGradient, ThrowError> {
+    let throw = simulate(model, dynamics.clone(), schedule, solver, Detail::Summary)?;
+    let params = schedule_times(schedule);
+    let mut d_range: Vec<Option<f64>> = Vec::with_capacity(params.len());
+    let mut work = crate::simulate::throw::Work::default();
+    let mut solves = 0;
+    let mut margins: Vec<LimitMargin> = Vec::new();
+    for chunk in params.chunks(MAX_DIRECTIONS) {
+        let (d, w, m) = match chunk.len() {
+            1..=4 => chunk_gradient::<D, 4>(model, &dynamics, schedule, chunk, solver, steps)?,
+            5..=8 => chunk_gradient::<D, 8>(model, &dynamics, schedule, chunk, solver, steps)?,
+            9..=12 => chunk_gradient::<D, 12>(model, &dynamics, schedule, chunk, solver, steps)?,
+            _ => chunk_gradient::<D, 16>(model, &dynamics, schedule, chunk, solver, steps)?,
+        };
+        // The derivative is that of the differentiated solve's release sample; if the
+        // plain throw releases at another, the range is not differentiable here.
+        let same = d.0 == throw.release_sample;
+        d_range.extend(d.1.into_iter().map(|x| same.then_some(x)));
+        if margins.is_empty() {
+            margins = m;
+        } else {
+            for (all, chunk) in margins.iter_mut().zip(m) {
+                all.gradient.extend(chunk.gradient);
+            }
+        }
+        work = work + w;
+        solves += 1;
+    }
+    let times = params
+        .iter()
+        .zip(d_range)
+        .map(|(t, d)| {
+            let why_not = not_differentiable(t, schedule, model.end_time_s).or(match d {
+                None => Some("the release moves to another sample within the tolerance"),
+                Some(_) => None,
+            });
+            TimeDerivative {
+                name: t.key(model),
+                value_s: t.value(schedule),
+                d_range_m_per_s: if why_not.is_none() { d } else { None },
+                why_not,
+            }
+        })
+        .collect();
+    Ok(ThrowGradient {
+        throw,
+        times,
+        margins,
+        solves,
+        work,
+    })
+}
+
+/// The differentiated solve for the times of `chunk` (at most `P`): its release sample,
+/// d range / d time for each, its work, and the limits' margins with their derivatives.
+fn chunk_gradient<D: DualDynamics + Clone, const P: usize>(
+    model: &Model,
+    dynamics: &D,
+    schedule: &Schedule,
+    chunk: &[ScheduleTime],
+    solver: &Rosenbrock,
+    steps: GradientSteps,
+) -> Result<
+    (
+        (usize, Vec<f64>),
+        crate::simulate::throw::Work,
+        Vec<LimitMargin>,
+    ),
+    ThrowError,
+> {
+    let seed = |t: ScheduleTime, x: f64| match chunk.iter().position(|p| *p == t) {
+        Some(k) => Dual::<P>::variable(x, k),
+        None => Dual::constant(x),
+    };
+    let timed: Vec<Vec<TimedActivation<Dual<P>>>> = schedule
+        .iter()
+        .enumerate()
+        .map(|(muscle, acts)| {
+            acts.iter()
+                .enumerate()
+                .map(|(activation, a)| {
+                    let at = |kind| ScheduleTime {
+                        muscle,
+                        activation,
+                        kind,
+                    };
+                    TimedActivation {
+                        on_s: seed(at(TimeKind::On), a.on_s),
+                        off_s: a.off_s.map(|x| seed(at(TimeKind::Off), x)),
+                        level: a.level,
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let control = match steps {
+        GradientSteps::Controlled => SensitivityControl::Included {
+            parameter_scale: [TIME_SCALE_S; P],
+        },
+        GradientSteps::ValuesOnly => SensitivityControl::ValuesOnly,
+    };
+    let (throw, d, mut margins) =
+        differentiated_throw(model, dynamics.clone(), &timed, solver, control)?;
+    for m in &mut margins {
+        m.gradient.truncate(chunk.len());
+    }
+    Ok((
+        (throw.release_sample, d[..chunk.len()].to_vec()),
+        throw.work,
+        margins,
+    ))
+}
+
+/// One differentiated solve: the throw, judged on the values, d range / d p along the `P`
+/// seeded directions at its release sample, and the limits' margins with theirs.
+fn differentiated_throw<D: DualDynamics, const P: usize>(
+    model: &Model,
+    dynamics: D,
+    timed: &[Vec<TimedActivation<Dual<P>>>],
+    solver: &Rosenbrock,
+    control: SensitivityControl<P>,
+) -> Result<(Throw, [f64; P], Vec<LimitMargin>), ThrowError> {
+    let pieces = pieces_over(
+        timed,
+        model.end_time_s,
+        model.rise_time_constant_s,
+        model.decay_time_constant_s,
+        model.regularisation.passive_below_activation,
+    );
+    let times = sample_times(model, 1);
+    let dim = dynamics.dim();
+    let mut system = DualArmSystem::new(model, dynamics, pieces);
+    let y0 = initial_state(model);
+    let mut y: Vec<Dual<P>> = y0.iter().map(|&x| Dual::constant(x)).collect();
+    let n = model.n_segments();
+    let mut samples: Vec<Dual<P>> = Vec::with_capacity(times.len() * dim);
+    let mut observe = |_: f64, y: &[Dual<P>]| {
+        let at = samples.len();
+        samples.extend_from_slice(y);
+        // Locked joints at their exact angle and at rest, as the plain throw's samples.
+        for (j, s) in model.segments.iter().enumerate() {
+            if s.joint.locked {
+                samples[at + j] = Dual::constant(y0[j]);
+                samples[at + n + j] = Dual::constant(0.0);
+            }
+        }
+    };
+    let stats = D::integrate_dual(
+        control,
+        &mut system,
+        solver,
+        &mut y,
+        model.end_time_s,
+        &times,
+        &mut observe,
+    )?;
+    let traj = Trajectory {
+        dim,
+        times_s: times,
+        states: samples.iter().map(|d| d.re).collect(),
+        pieces: Vec::new(),
+    };
+    let mut throw = judge(
+        model,
+        &system.plain.dynamics,
+        system.plain.pieces(),
+        &traj,
+        1,
+    )?;
+    throw.work = stats.into();
+
+    // d range = ∂r/∂pos · dpos + ∂r/∂vel · dvel at the release sample.
+    let chain = Chain::from_model(model);
+    let shoulder = shoulder_origin(model, &chain);
+    let plane = model.landing_plane_below_shoulder_m - shoulder[1];
+    let rk = throw.release_sample;
+    let s = &samples[rk * dim..(rk + 1) * dim];
+    let (p, v) = chain.ball_over(|i| s[i]);
+    let (dp, dv) = projectile_range_gradient(
+        [p[0].re, p[1].re],
+        [v[0].re, v[1].re],
+        model.gravity_m_s2,
+        plane,
+    );
+    let d = std::array::from_fn(|k| {
+        dp[0] * p[0].eps[k] + dp[1] * p[1].eps[k] + dv[0] * v[0].eps[k] + dv[1] * v[1].eps[k]
+    });
+    let margins = limit_margins(model, &system, &traj.times_s, &samples, rk);
+    Ok((throw, d, margins))
+}
+
+/// Each Table M3 limit's margin over the judged samples, at the sample where it is
+/// smallest, with its derivatives there: a joint's angle itself (rad), a muscle's
+/// |SEC + PEC torque| (N·m) from the equations over dual numbers.
+fn limit_margins<D: DualDynamics, const P: usize>(
+    model: &Model,
+    system: &DualArmSystem<D, P>,
+    times: &[f64],
+    samples: &[Dual<P>],
+    release: usize,
+) -> Vec<LimitMargin> {
+    let dim = system.plain.dynamics.dim();
+    let judged = match model.limits_judged {
+        LimitsJudged::UpToRelease => release + 1,
+        LimitsJudged::WholeRun => times.len(),
+    };
+    // (margin, sample, its derivatives) per limit, the smallest so far.
+    let tightest = |limit: Limit, margins: &mut dyn Iterator<Item = (usize, Dual<P>)>| {
+        let (k, m) = margins
+            .fold(None, |best: Option<(usize, Dual<P>)>, (k, m)| match best {
+                Some((_, b)) if b.re <= m.re => best,
+                _ => Some((k, m)),
+            })
+            .expect("a throw has samples");
+        LimitMargin {
+            limit,
+            margin: m.re,
+            at_s: times[k],
+            gradient: m.eps.to_vec(),
+        }
+    };
+    let mut out = Vec::new();
+    for (j, s) in model.segments.iter().enumerate() {
+        let (lo, hi) = (s.joint.min_angle_rad, s.joint.max_angle_rad);
+        let joint = s.joint.name.clone();
+        let angle = |k: usize| samples[k * dim + j];
+        out.push(tightest(
+            Limit::MinAngle {
+                joint: joint.clone(),
+            },
+            &mut (0..judged).map(|k| (k, angle(k) - lo)),
+        ));
+        out.push(tightest(
+            Limit::MaxAngle { joint },
+            &mut (0..judged).map(|k| (k, hi - angle(k))),
+        ));
+    }
+    let nm = model.n_muscles();
+    let plain = system.plain.pieces();
+    let mut torques = vec![Dual::<P>::default(); judged * nm];
+    for k in 0..judged {
+        let phases = &system.dual_pieces()[piece_at(plain, times[k])].muscles;
+        system.plain.dynamics.muscle_torques_dual(
+            times[k],
+            &samples[k * dim..(k + 1) * dim],
+            phases,
+            &mut torques[k * nm..(k + 1) * nm],
+        );
+    }
+    for (i, mu) in model.muscles.iter().enumerate() {
+        let limit = mu.torque_limit_nm;
+        out.push(tightest(
+            Limit::Torque {
+                muscle: mu.name.clone(),
+            },
+            &mut (0..judged).map(|k| (k, -torques[k * nm + i].abs() + limit)),
+        ));
+    }
+    out
+}
