@@ -208,7 +208,7 @@ pub fn simulate_with_gradient<D: DualDynamics + Clone>(
     let mut solves = 0;
     let mut margins: Vec<LimitMargin> = Vec::new();
     for chunk in params.chunks(MAX_DIRECTIONS) {
-        let (d, w, m) = match chunk.len() {
+        let c = match chunk.len() {
             1..=4 => chunk_gradient::<D, 4>(model, &dynamics, schedule, chunk, solver, steps)?,
             5..=8 => chunk_gradient::<D, 8>(model, &dynamics, schedule, chunk, solver, steps)?,
             9..=12 => chunk_gradient::<D, 12>(model, &dynamics, schedule, chunk, solver, steps)?,
@@ -216,16 +216,16 @@ pub fn simulate_with_gradient<D: DualDynamics + Clone>(
         };
         // The derivative is that of the differentiated solve's release sample; if the
         // plain throw releases at another, the range is not differentiable here.
-        let same = d.0 == throw.release_sample;
-        d_range.extend(d.1.into_iter().map(|x| same.then_some(x)));
+        let same = c.release_sample == throw.release_sample;
+        d_range.extend(c.d_range.into_iter().map(|x| same.then_some(x)));
         if margins.is_empty() {
-            margins = m;
+            margins = c.margins;
         } else {
-            for (all, chunk) in margins.iter_mut().zip(m) {
+            for (all, chunk) in margins.iter_mut().zip(c.margins) {
                 all.gradient.extend(chunk.gradient);
             }
         }
-        work = work + w;
+        work = work + c.work;
         solves += 1;
     }
     let times = params
@@ -253,8 +253,18 @@ pub fn simulate_with_gradient<D: DualDynamics + Clone>(
     })
 }
 
-/// The differentiated solve for the times of `chunk` (at most `P`): its release sample,
-/// d range / d time for each, its work, and the limits' margins with their derivatives.
+/// What one differentiated solve gives for the times of its chunk.
+struct Chunk {
+    /// Its release sample.
+    release_sample: usize,
+    /// d range / d time, per time of the chunk (m/s).
+    d_range: Vec<f64>,
+    work: crate::simulate::throw::Work,
+    /// The limits' margins, with their derivatives per time of the chunk.
+    margins: Vec<LimitMargin>,
+}
+
+/// The differentiated solve for the times of `chunk` (at most `P`).
 fn chunk_gradient<D: DualDynamics + Clone, const P: usize>(
     model: &Model,
     dynamics: &D,
@@ -262,14 +272,7 @@ fn chunk_gradient<D: DualDynamics + Clone, const P: usize>(
     chunk: &[ScheduleTime],
     solver: &Rosenbrock,
     steps: GradientSteps,
-) -> Result<
-    (
-        (usize, Vec<f64>),
-        crate::simulate::throw::Work,
-        Vec<LimitMargin>,
-    ),
-    ThrowError,
-> {
+) -> Result<Chunk, ThrowError> {
     let seed = |t: ScheduleTime, x: f64| match chunk.iter().position(|p| *p == t) {
         Some(k) => Dual::<P>::variable(x, k),
         None => Dual::constant(x),
@@ -306,11 +309,12 @@ fn chunk_gradient<D: DualDynamics + Clone, const P: usize>(
     for m in &mut margins {
         m.gradient.truncate(chunk.len());
     }
-    Ok((
-        (throw.release_sample, d[..chunk.len()].to_vec()),
-        throw.work,
+    Ok(Chunk {
+        release_sample: throw.release_sample,
+        d_range: d[..chunk.len()].to_vec(),
+        work: throw.work,
         margins,
-    ))
+    })
 }
 
 /// One differentiated solve: the throw, judged on the values, d range / d p along the `P`
