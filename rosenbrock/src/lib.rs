@@ -61,6 +61,15 @@
 //! [`lanes::Real`](::lanes::Real) (`f64`, or `F64s<L>` for `L` lanes), so a task in a lane
 //! is bitwise the same solve run alone.
 //!
+//! # Sensitivities
+//!
+//! [`Rosenbrock::integrate_sensitivities`] carries `∂y/∂p` for `P` parameters through the
+//! same steps, by running the stage arithmetic over [`lanes::Dual`] numbers with a
+//! system's f, J and ∂f/∂t over dual numbers ([`Sensitivities`]): the exact derivative of
+//! the discrete scheme, with the jump terms of breakpoints that move with a parameter,
+//! and the derivatives in the error norm or not ([`SensitivityControl`]). See
+//! [`sensitivity`].
+//!
 //! # Storage
 //!
 //! [`Rosenbrock::integrate`] sizes its workspace at run time (nalgebra `DMatrix`, one

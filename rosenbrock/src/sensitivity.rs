@@ -118,14 +118,15 @@ pub enum SensitivityControl<const P: usize> {
     /// plain solve's bit for bit, and the derivatives are the exact derivatives of that
     /// computed solution. At a loose tolerance those can be far from the derivatives of
     /// the exact solution: the steps resolve y, not ∂y/∂p (on the bundled arm at rtol
-    /// 1e-6, d range/d onset came out 30 times too large; docs/gradients.md).
+    /// 1e-6, d range/d EE.on_s came out −1042 m/s against +30.3; docs/gradients.md).
     ValuesOnly,
     /// The derivatives' error estimates join the error norm, as CVODES's `errconS` with
     /// its parameter scales `pbar`: the error of `p̄_k ∂y_i/∂p_k` is weighted as that of
     /// `y_i`, and a step must pass both the values' norm and the derivatives' RMS norm
-    /// (over all i and k). The steps then differ from the plain solve's.
+    /// (over all i and the directions in use). The steps then differ from the plain solve's.
     Included {
-        /// `p̄_k`, a typical change of parameter k (its units).
+        /// `p̄_k`, a typical change of parameter k (its units); 0 leaves direction k out
+        /// of the norm (a spare direction).
         parameter_scale: [f64; P],
     },
 }
@@ -438,7 +439,10 @@ where
                             sum += r * r;
                         }
                     }
-                    let derivatives = (sum / (N * P).max(1) as f64).sqrt();
+                    // The mean over the directions in use (scale ≠ 0), so that spare
+                    // directions of a wider dual number do not dilute the norm.
+                    let used = parameter_scale.iter().filter(|s| **s != 0.0).count();
+                    let derivatives = (sum / (N * used).max(1) as f64).sqrt();
                     Outcome::Ok(if derivatives.is_finite() {
                         values.max(derivatives)
                     } else {

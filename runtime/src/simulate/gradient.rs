@@ -16,8 +16,8 @@
 //! differentiated solve takes its own steps; the throw reported beside the gradient is
 //! the plain one ([`crate::simulate::throw::simulate`]), run as well.
 //!
-//! Up to [`MAX_DIRECTIONS`] times are differentiated in one solve (dual numbers of 4, 8,
-//! 12 or 16 directions, the smallest that fits); more take one solve per 16.
+//! Up to [`MAX_DIRECTIONS`] times are differentiated in one solve (dual numbers of 4, 9
+//! or 16 directions, the smallest that fits); more take one solve per 16.
 
 use lanes::{Dual, Real};
 use model_spec::{LimitsJudged, Model};
@@ -38,9 +38,9 @@ pub const MAX_DIRECTIONS: usize = 16;
 /// in the step control (`SensitivityControl::Included`): the error of `0.01 s · ∂y/∂t_on`
 /// is weighted as the state's own. 10 ms is the order of the thesis's timing grids (5 to
 /// 25 ms) and of the activation's rise (τa = 5 ms). Measured on the bundled arm with a
-/// random schedule (docs/gradients.md): at rtol 1e-6 the gradient agrees with the
-/// converged one (rtol 1e-13) to 3e-5 relative with 0.01 s, to 4e-4 with 1 ms; with the
-/// values alone choosing the steps, d range/d EE.on_s came out −1042 m/s against 30.3.
+/// random schedule (docs/gradients.md): at rtol 1e-6 the worst time's derivative was
+/// 3.4e-4 (relative) from the converged one with 10 ms and 3.5e-4 with 1 ms; with the
+/// values alone choosing the steps, d range/d EE.on_s came out −1042 m/s against +30.3.
 pub const TIME_SCALE_S: f64 = 0.01;
 
 /// How the differentiated solve chooses its steps.
@@ -208,10 +208,10 @@ pub fn simulate_with_gradient<D: DualDynamics + Clone>(
     let mut solves = 0;
     let mut margins: Vec<LimitMargin> = Vec::new();
     for chunk in params.chunks(MAX_DIRECTIONS) {
+        // Dual numbers of 4, 9 or 16 directions: the thesis's nine times fill the middle one.
         let c = match chunk.len() {
             1..=4 => chunk_gradient::<D, 4>(model, &dynamics, schedule, chunk, solver, steps)?,
-            5..=8 => chunk_gradient::<D, 8>(model, &dynamics, schedule, chunk, solver, steps)?,
-            9..=12 => chunk_gradient::<D, 12>(model, &dynamics, schedule, chunk, solver, steps)?,
+            5..=9 => chunk_gradient::<D, 9>(model, &dynamics, schedule, chunk, solver, steps)?,
             _ => chunk_gradient::<D, 16>(model, &dynamics, schedule, chunk, solver, steps)?,
         };
         // The derivative is that of the differentiated solve's release sample; if the
@@ -298,12 +298,19 @@ fn chunk_gradient<D: DualDynamics + Clone, const P: usize>(
                 .collect()
         })
         .collect();
-    let control = match steps {
-        GradientSteps::Controlled => SensitivityControl::Included {
-            parameter_scale: [TIME_SCALE_S; P],
-        },
-        GradientSteps::ValuesOnly => SensitivityControl::ValuesOnly,
-    };
+    let control =
+        match steps {
+            GradientSteps::Controlled => SensitivityControl::Included {
+                parameter_scale: std::array::from_fn(|k| {
+                    if k < chunk.len() {
+                        TIME_SCALE_S
+                    } else {
+                        0.0
+                    }
+                }),
+            },
+            GradientSteps::ValuesOnly => SensitivityControl::ValuesOnly,
+        };
     let (throw, d, mut margins) =
         differentiated_throw(model, dynamics.clone(), &timed, solver, control)?;
     for m in &mut margins {
