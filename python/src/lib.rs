@@ -15,7 +15,9 @@ use frontend::failure::Failure;
 use frontend::inputs::{
     apply_overrides, check_kept_samples, check_threads, compiled_arm, load, parse_method, solver,
 };
-use frontend::throw::{simulate_throw, throw_json, MAX_PER_INTERVAL};
+use frontend::throw::{
+    gradient_json, simulate_throw, throw_gradient, throw_json, MAX_PER_INTERVAL,
+};
 use model_spec::{ArmSpec, Model};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyReadonlyArray2};
@@ -140,9 +142,11 @@ impl Arm {
         self.model.muscles.iter().map(|m| m.name.clone()).collect()
     }
 
-    /// One throw, as `throwsim throw --json` simulates it: the JSON text, the
-    /// trajectory's arrays and the table of every analysis.
-    #[pyo3(signature = (muscles, sets, method, rtol, per_interval))]
+    /// One throw, as `throwsim throw --json` simulates it (with `--gradient` when
+    /// `gradient`): the JSON text, the trajectory's arrays and the table of every
+    /// analysis.
+    #[pyo3(signature = (muscles, sets, method, rtol, per_interval, gradient=false))]
+    #[allow(clippy::too_many_arguments)]
     fn throw<'py>(
         &self,
         py: Python<'py>,
@@ -151,6 +155,7 @@ impl Arm {
         method: &str,
         rtol: f64,
         per_interval: u32,
+        gradient: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
         if !(1..=MAX_PER_INTERVAL).contains(&per_interval) {
             return Err(PyValueError::new_err(format!(
@@ -167,7 +172,15 @@ impl Arm {
         let (th, an, json) = py
             .detach(|| {
                 let (th, an) = simulate_throw(path, &model, &arm, &solver, per_interval)?;
-                let json = throw_json(path, &model, &th, &an.at_release(), method, rtol)?;
+                let mut json = throw_json(path, &model, &th, &an.at_release(), method, rtol)?;
+                if gradient {
+                    let g = throw_gradient(path, &model, &arm, &solver)?;
+                    if let (Some(o), Some(e)) =
+                        (json.as_object_mut(), gradient_json(&g).as_object())
+                    {
+                        o.extend(e.clone());
+                    }
+                }
                 Ok((th, an, json.to_string()))
             })
             .map_err(py_err)?;

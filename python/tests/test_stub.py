@@ -29,7 +29,7 @@ def stub_classes() -> tuple[dict, set]:
 
 def test_throws_stub_fields_are_the_json_keys(cli):
     classes, _ = stub_classes()
-    keys = set(json.loads(run(cli, "throw", "--json").stdout))
+    keys = set(json.loads(run(cli, "throw", "--json", "--gradient", "--rtol", "1e-4").stdout))
     fields = classes["Throw"] - {"to_dict", "to_pandas", "trajectory"}
     assert fields == keys
 

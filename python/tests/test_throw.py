@@ -49,6 +49,10 @@ def test_the_default_throw_is_throwsim_throw_json(cli):
             {"muscles": ["SE=0.18"], "method": "rodas4", "rtol": 1e-6, "per_interval": 4},
             ["--muscle", "SE=0.18", "--method", "rodas4", "--rtol", "1e-6", "--per-interval", "4"],
         ),
+        (
+            {"muscles": {"SF": (0.004, 0.1)}, "rtol": 1e-6, "gradient": True},
+            ["--muscle", "SF=0.004:0.1", "--rtol", "1e-6", "--gradient"],
+        ),
     ],
 )
 def test_arguments_are_the_commands(cli, kwargs, flags):

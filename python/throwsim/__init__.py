@@ -378,6 +378,7 @@ class Arm:
         method: str = "rodas5p",
         rtol: float = THROW_RTOL,
         per_interval: int = PER_INTERVAL,
+        gradient: bool = False,
     ) -> Throw:
         """Simulate one throw, as ``throwsim throw`` does.
 
@@ -393,6 +394,12 @@ class Arm:
             per_interval: samples per release interval (1 ms) kept for the analyses
                 and the trajectory (1 to 1000): work is a quadrature of power on this
                 grid.
+            gradient: also differentiate the range with respect to every on and off
+                time, as ``--gradient``: the throw gets ``gradient`` (d range_m / d time
+                in m/s, keyed ``"SE.on_s"``, ``"SF.off_s"``, ...; ``None`` where it has no
+                two-sided derivative), ``gradient_not_differentiable`` (why),
+                ``limit_margins`` (each Table M3 limit's margin with its derivatives),
+                ``gradient_solves`` and ``gradient_work`` (docs/gradients.md).
 
         Returns:
             a :class:`Throw`, ``to_dict()`` equal to ``throwsim throw --json`` with the
@@ -403,12 +410,15 @@ class Arm:
                 named "XX" ...``), or a throw that reaches no range.
             RuntimeError: an integration that gives up.
 
-        The GIL is released while the throw is integrated. Gradients
-        (``gradient=True``) are not available yet: they wait for the Rust code's exact
-        gradients of a throw.
+        The GIL is released while the throw (and its gradient) is integrated.
         """
         d = self._arm.throw(
-            _muscle_args(muscles), _set_args(set), method, float(rtol), int(per_interval)
+            _muscle_args(muscles),
+            _set_args(set),
+            method,
+            float(rtol),
+            int(per_interval),
+            bool(gradient),
         )
         obj = json.loads(d["json"])
         return Throw(obj, Trajectory(d, obj["joints"], obj["muscles"]))

@@ -75,6 +75,12 @@ class Throw:
     endpoint_speeds: list[dict[str, Any]]
     energy_gain_j: float
     viscous_work_j: float
+    # With gradient=True (`throw --gradient`) only.
+    gradient: dict[str, Optional[float]]
+    gradient_not_differentiable: dict[str, str]
+    limit_margins: list[dict[str, Any]]
+    gradient_solves: int
+    gradient_work: dict[str, int]
     # Not in the JSON: the motion.
     trajectory: Trajectory
     def to_dict(self) -> dict[str, Any]: ...
@@ -135,6 +141,7 @@ class Arm:
         method: str = "rodas5p",
         rtol: float = ...,
         per_interval: int = ...,
+        gradient: bool = False,
     ) -> Throw: ...
     def batch(
         self,

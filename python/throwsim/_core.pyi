@@ -42,8 +42,9 @@ class Arm:
         method: str,
         rtol: float,
         per_interval: int,
+        gradient: bool = False,
     ) -> dict[str, Any]:
-        """Keys: json (the --json text), time_s, joint_angle_rad, joint_velocity_rad_s,
+        """Keys: json (the --json text, with --gradient's keys when gradient), time_s, joint_angle_rad, joint_velocity_rad_s,
         muscle_torque_nm, activation, ball_position_m, ball_velocity_m_s,
         release_sample, table_columns, table."""
     def batch(
