@@ -1,6 +1,7 @@
 //! The table of docs/gradients.md: d range / d time of the bundled arm's throw, exact
 //! (forward sensitivities at rtol 1e-10) against central differences of whole throws
-//! (rtol 1e-12, steps of ±10 µs), for the spec's schedule and one with every time moved.
+//! (rtol 1e-12, steps of ±10 µs; one-sided, of second order, for onsets at t = 0), for
+//! the spec's schedule and one with every time moved.
 //!
 //! `cargo run --release --example gradient_check`
 
@@ -36,7 +37,7 @@ fn main() {
         )
         .unwrap();
         println!("\n{label}: range {:.4} m\n", g.throw.range_m);
-        println!("| time | at (s) | exact d range/dt (m/s) | central difference (m/s) | relative difference |");
+        println!("| time | at (s) | exact d range/dt (m/s) | difference quotient (m/s) | relative difference |");
         println!("| --- | ---: | ---: | ---: | ---: |");
         for (t, d) in schedule_times(schedule).iter().zip(&g.times) {
             let Some(exact) = d.d_range_m_per_s else {
@@ -61,14 +62,27 @@ fn main() {
                 )
                 .unwrap()
             };
-            let (hi, lo) = (at(d.value_s + h), at(d.value_s - h));
-            let same = hi.release_sample == g.throw.release_sample
-                && lo.release_sample == g.throw.release_sample;
-            let cd = (hi.range_m - lo.range_m) / (2.0 * h);
+            // An onset at 0 can only move later: the one-sided second-order difference.
+            let (cd, same) = if d.one_sided {
+                let (a, b, c) = (at(0.0), at(h), at(2.0 * h));
+                let same = [&a, &b, &c]
+                    .iter()
+                    .all(|t| t.release_sample == g.throw.release_sample);
+                (
+                    (-3.0 * a.range_m + 4.0 * b.range_m - c.range_m) / (2.0 * h),
+                    same,
+                )
+            } else {
+                let (hi, lo) = (at(d.value_s + h), at(d.value_s - h));
+                let same = hi.release_sample == g.throw.release_sample
+                    && lo.release_sample == g.throw.release_sample;
+                ((hi.range_m - lo.range_m) / (2.0 * h), same)
+            };
             println!(
-                "| `{}` | {:.3} | {exact:+.6} | {cd:+.6}{} | {:.1e} |",
+                "| `{}` | {:.3} | {exact:+.6}{} | {cd:+.6}{} | {:.1e} |",
                 d.name,
                 d.value_s,
+                if d.one_sided { " (to later)" } else { "" },
                 if same { "" } else { " (release moves)" },
                 (exact - cd).abs() / cd.abs().max(1.0)
             );

@@ -1093,18 +1093,27 @@ fn throw_gradient_reports_d_range_by_the_experiment_files_keys() {
         num(&plain["range_m"]).to_bits()
     );
     let g = v["gradient"].as_object().expect("a gradient object");
-    let keys: Vec<&str> = g.keys().map(|k| k.as_str()).collect();
-    for key in [
-        "SE.on_s", "SF.off_s", "EE.on_s", "EF.off_s", "WF.on_s", "WE.on_s", "WE.off_s",
-    ] {
-        assert!(num(&g[key]).is_finite(), "{key}: {}", g[key]);
-    }
-    // The onsets at t = 0 have only a one-sided derivative: null, with the reason.
-    assert!(g["SF.on_s"].is_null() && g["EF.on_s"].is_null(), "{keys:?}");
+    let mut keys: Vec<&str> = g.keys().map(|k| k.as_str()).collect();
+    keys.sort_unstable();
     assert_eq!(
-        v["gradient_not_differentiable"]["SF.on_s"],
-        "at the start of the throw: only a later time exists"
+        keys,
+        [
+            "EE.on_s", "EF.off_s", "EF.on_s", "SE.on_s", "SF.off_s", "SF.on_s", "WE.off_s",
+            "WE.on_s", "WF.on_s"
+        ]
     );
+    for key in &keys {
+        assert!(num(&g[*key]).is_finite(), "{key}: {}", g[*key]);
+    }
+    // The onsets at t = 0 can only move later: their derivatives are one-sided.
+    assert_eq!(
+        v["gradient_one_sided"],
+        serde_json::json!(["SF.on_s", "EF.on_s"])
+    );
+    assert!(v["gradient_not_differentiable"]
+        .as_object()
+        .unwrap()
+        .is_empty());
     // A margin per Table M3 limit (3 joints × 2 angles, 6 torques), with a derivative per
     // time.
     let margins = v["limit_margins"].as_array().unwrap();

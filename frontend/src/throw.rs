@@ -107,7 +107,9 @@ pub fn throw_gradient(
 
 /// The `--json` keys of a gradient: `"gradient"`, d range_m / d time (m/s) by the names of
 /// experiment files (`SE.on_s`, `SF[1].off_s`), `null` where the range is not
-/// differentiable; `"gradient_not_differentiable"`, why, for those; `"limit_margins"`,
+/// differentiable; `"gradient_not_differentiable"`, why, for those;
+/// `"gradient_one_sided"`, the times whose derivative is to later times only (first
+/// onsets at t = 0); `"limit_margins"`,
 /// each Table M3 limit's smallest margin before release (`"margin"`, in its unit;
 /// negative: passed), where (`"at_s"`) and its derivatives by the same keys
 /// (`"gradient"`, unit per s); `"gradient_work"`, the differentiated solves' integrator
@@ -115,10 +117,14 @@ pub fn throw_gradient(
 pub fn gradient_json(g: &ThrowGradient) -> serde_json::Value {
     let mut values = serde_json::Map::new();
     let mut why = serde_json::Map::new();
+    let mut one_sided = Vec::new();
     for t in &g.times {
         values.insert(t.name.clone(), serde_json::json!(t.d_range_m_per_s));
         if let Some(w) = t.why_not {
             why.insert(t.name.clone(), serde_json::json!(w));
+        }
+        if t.one_sided {
+            one_sided.push(t.name.clone());
         }
     }
     let margins: Vec<serde_json::Value> = g
@@ -143,6 +149,7 @@ pub fn gradient_json(g: &ThrowGradient) -> serde_json::Value {
     serde_json::json!({
         "gradient": values,
         "gradient_not_differentiable": why,
+        "gradient_one_sided": one_sided,
         "limit_margins": margins,
         "gradient_solves": g.solves,
         "gradient_work": g.work,

@@ -397,7 +397,8 @@ class Arm:
             gradient: also differentiate the range with respect to every on and off
                 time, as ``--gradient``: the throw gets ``gradient`` (d range_m / d time
                 in m/s, keyed ``"SE.on_s"``, ``"SF.off_s"``, ...; ``None`` where it has no
-                two-sided derivative), ``gradient_not_differentiable`` (why),
+                derivative), ``gradient_not_differentiable`` (why),
+                ``gradient_one_sided`` (times at 0, differentiated to later times),
                 ``limit_margins`` (each Table M3 limit's margin with its derivatives),
                 ``gradient_solves`` and ``gradient_work`` (docs/gradients.md).
 

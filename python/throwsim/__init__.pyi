@@ -78,6 +78,7 @@ class Throw:
     # With gradient=True (`throw --gradient`) only.
     gradient: dict[str, Optional[float]]
     gradient_not_differentiable: dict[str, str]
+    gradient_one_sided: list[str]
     limit_margins: list[dict[str, Any]]
     gradient_solves: int
     gradient_work: dict[str, int]

@@ -64,7 +64,7 @@
 //! # Sensitivities
 //!
 //! [`Rosenbrock::integrate_sensitivities`] carries `∂y/∂p` for `P` parameters through the
-//! same steps, by running the stage arithmetic over [`lanes::Dual`] numbers with a
+//! same steps, by running the stage arithmetic over [`lanes::Dual`](::lanes::Dual) numbers with a
 //! system's f, J and ∂f/∂t over dual numbers ([`Sensitivities`]): the exact derivative of
 //! the discrete scheme, with the jump terms of breakpoints that move with a parameter,
 //! and the derivatives in the error norm or not ([`SensitivityControl`]). See

@@ -6,7 +6,7 @@
 //! A Rosenbrock step from `(t, y)` of size `h` computes stages
 //! `W u_i = f(t + c_i h, y + Σ a_ij u_j) + Σ (c_ij/h) u_j + h d_i ∂f/∂t` with
 //! `W = I/(hγ) − J(t, y)` and `y_new = y + Σ m_j u_j`. [`Rosenbrock::integrate_sensitivities`]
-//! runs that very arithmetic ([`crate::step::stages`], written once over
+//! runs that very arithmetic (`step::stages`, written once over
 //! [`lanes::Real`]) over [`lanes::Dual`] numbers: every state component carries its
 //! derivatives `S = ∂y/∂p` along the `P` parameter directions. Differentiating the
 //! stage equation with h held fixed gives
@@ -15,7 +15,7 @@
 //!
 //! where `dJ = J_y[S] + J_p` is the directional derivative of the Jacobian: the system's
 //! Jacobian evaluated over dual numbers supplies it, its f over dual numbers supplies
-//! `f_y dY_i + f_p`, and [`solve`] forms `dJ u_i` and solves with the one real LU of the
+//! `f_y dY_i + f_p`, and the driver forms `dJ u_i` and solves with the one real LU of the
 //! step. This is internal numerical differentiation (Bock, 1981): the gradient is the
 //! exact derivative of the computed solution for the computed step sequence, so it
 //! agrees with a finite difference of two solves run on the same steps to rounding,

@@ -123,7 +123,7 @@ fn with_the_values_steps_the_differentiated_solve_is_the_plain_throws() {
     // One solve for the nine times, with the plain throw's steps and evaluations.
     assert_eq!(g.solves, 1);
     assert_eq!(g.work, p.work);
-    // The thesis optimum's nine times, two of them at t = 0.
+    // The thesis optimum's nine times, two of them at t = 0 (derivatives to later times).
     let names: Vec<&str> = g.times.iter().map(|t| t.name.as_str()).collect();
     assert_eq!(
         names,
@@ -133,8 +133,50 @@ fn with_the_values_steps_the_differentiated_solve_is_the_plain_throws() {
         ]
     );
     for t in &g.times {
-        assert_eq!(t.d_range_m_per_s.is_none(), t.value_s == 0.0, "{t:?}");
+        assert!(t.d_range_m_per_s.is_some(), "{t:?}");
+        assert_eq!(t.one_sided, t.value_s == 0.0, "{t:?}");
     }
+}
+
+#[test]
+fn an_onset_at_the_start_gets_its_derivative_to_later_times() {
+    // The spec's schedule starts SF and EF at t = 0. A later onset leaves the muscle
+    // passive until it comes on: the jump term of a breakpoint at the start.
+    let m = bundled();
+    let solver = Rosenbrock::new(Method::Rodas5P, Options::tolerances(1e-10, 1e-12));
+    let reference = Rosenbrock::new(Method::Rodas5P, Options::tolerances(1e-12, 1e-14));
+    let g = simulate_with_gradient(
+        &m,
+        Arm::from_model(&m).unwrap(),
+        &m.schedule,
+        &solver,
+        GradientSteps::Controlled,
+    )
+    .unwrap();
+    let mut compared = 0;
+    for (t, d) in schedule_times(&m.schedule).iter().zip(&g.times) {
+        if !d.one_sided {
+            continue;
+        }
+        let h = 1e-5;
+        let at = |x: f64| {
+            let mut s = m.schedule.clone();
+            t.set(&mut s, x);
+            plain(&m, &s, &reference).range_m
+        };
+        // The second-order one-sided difference.
+        let fd = (-3.0 * at(0.0) + 4.0 * at(h) - at(2.0 * h)) / (2.0 * h);
+
+        let got = d.d_range_m_per_s.unwrap();
+        let rel = (got - fd).abs() / fd.abs().max(1.0);
+        eprintln!(
+            "{}: {got} m/s, one-sided difference {fd} m/s ({rel:.1e})",
+            d.name
+        );
+        assert!(rel < 1e-4, "{}: {got} against {fd}", d.name);
+        compared += 1;
+    }
+    assert_eq!(compared, 2);
 }
 
 #[test]

@@ -118,6 +118,9 @@ fn gradient_text(g: &runtime::simulate::gradient::ThrowGradient) -> String {
     );
     for t in &g.times {
         let d = match (t.d_range_m_per_s, t.why_not) {
+            (Some(d), _) if t.one_sided => {
+                format!("{d:>+10.3}  (to later times: it is at the start)")
+            }
             (Some(d), _) => format!("{d:>+10.3}"),
             (None, Some(why)) => format!("         -  ({why})"),
             (None, None) => "         -".into(),

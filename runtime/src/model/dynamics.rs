@@ -327,6 +327,9 @@ pub struct DualArmSystem<D, const P: usize> {
     /// The same system with the values of the pieces: what the step control sees.
     pub plain: ArmSystem<D>,
     pieces: Vec<Piece<Dual<P>>>,
+    /// Derivatives to add to the state on entering the first piece, after its resets:
+    /// (direction, ∂y/∂p per component), the jump of a breakpoint at the start.
+    start_jump: Vec<(usize, Vec<f64>)>,
 }
 
 impl<D: DualDynamics, const P: usize> DualArmSystem<D, P> {
@@ -336,7 +339,14 @@ impl<D: DualDynamics, const P: usize> DualArmSystem<D, P> {
         DualArmSystem {
             plain: ArmSystem::new(model, dynamics, values),
             pieces,
+            start_jump: Vec::new(),
         }
+    }
+
+    /// Adds `dy` to the derivatives of direction `k` on entering the first piece (after
+    /// its CC resets): the jump `g_y f⁻ − f⁺` of an event at the very start moved later.
+    pub fn add_start_jump(&mut self, k: usize, dy: Vec<f64>) {
+        self.start_jump.push((k, dy));
     }
 
     fn phases(&self) -> &[MusclePhase<Dual<P>>] {
@@ -375,6 +385,11 @@ impl<D: DualDynamics, const P: usize> DualArmSystem<D, P> {
         self.plain.current = self.plain.piece_at(t);
         let reset = &self.pieces[self.plain.current].reset_cc;
         reset_cc_over(&self.plain.muscles, reset, y);
+        for (k, dy) in std::mem::take(&mut self.start_jump) {
+            for (d, s) in y.iter_mut().zip(dy) {
+                d.eps[k] += s;
+            }
+        }
     }
 }
 

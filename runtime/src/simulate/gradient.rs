@@ -24,9 +24,9 @@ use model_spec::{LimitsJudged, Model};
 use rosenbrock::{Rosenbrock, SensitivityControl};
 use serde::Serialize;
 
-use crate::model::dynamics::{initial_state, piece_at, DualArmSystem, DualDynamics};
+use crate::model::dynamics::{initial_state, piece_at, reset_cc_over, DualArmSystem, DualDynamics};
 use crate::model::kinematics::{projectile_range_gradient, Chain};
-use crate::model::schedule::{pieces_over, Schedule, TimedActivation};
+use crate::model::schedule::{pieces_over, MusclePhase, Schedule, TimedActivation};
 use crate::simulate::throw::{
     judge, sample_times, shoulder_origin, simulate, Detail, Limit, Throw, ThrowError, Trajectory,
 };
@@ -141,6 +141,9 @@ pub struct TimeDerivative {
     /// d range_m / d time (m/s); `None` where the range is not differentiable in it (see
     /// `why_not`).
     pub d_range_m_per_s: Option<f64>,
+    /// The derivative is the right one: a first onset at t = 0, which can only move later
+    /// (the muscle is then passive from 0 until it comes on).
+    pub one_sided: bool,
     /// Why there is no derivative: the time is at the start or past the end of the throw
     /// (only a one-sided change exists), or coincides with another event of the schedule.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -179,6 +182,10 @@ pub struct ThrowGradient {
 /// Why a time has no two-sided derivative, if it has none.
 fn not_differentiable(t: &ScheduleTime, schedule: &Schedule, end_s: f64) -> Option<&'static str> {
     let x = t.value(schedule);
+    if is_onset_at_start(t, schedule) {
+        // One-sided, computed (`initial_jump`).
+        return None;
+    }
     if x <= 0.0 {
         return Some("at the start of the throw: only a later time exists");
     }
@@ -190,6 +197,12 @@ fn not_differentiable(t: &ScheduleTime, schedule: &Schedule, end_s: f64) -> Opti
         .filter(|o| *o != t)
         .any(|o| o.value(schedule) == x);
     coincides.then_some("coincides with another on or off time: a kink")
+}
+
+/// A muscle's first onset at t = 0: it can only move later, and the derivative is the
+/// right one (the muscle passive from 0 to the onset).
+fn is_onset_at_start(t: &ScheduleTime, schedule: &Schedule) -> bool {
+    t.kind == TimeKind::On && t.activation == 0 && t.value(schedule) == 0.0
 }
 
 /// Simulates one throw of `model` under `schedule` and differentiates its range with
@@ -240,6 +253,7 @@ pub fn simulate_with_gradient<D: DualDynamics + Clone>(
                 name: t.key(model),
                 value_s: t.value(schedule),
                 d_range_m_per_s: if why_not.is_none() { d } else { None },
+                one_sided: is_onset_at_start(t, schedule),
                 why_not,
             }
         })
@@ -311,8 +325,15 @@ fn chunk_gradient<D: DualDynamics + Clone, const P: usize>(
             },
             GradientSteps::ValuesOnly => SensitivityControl::ValuesOnly,
         };
+    // Directions of first onsets at t = 0, and their muscles.
+    let at_start: Vec<(usize, usize)> = chunk
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| is_onset_at_start(t, schedule))
+        .map(|(k, t)| (k, t.muscle))
+        .collect();
     let (throw, d, mut margins) =
-        differentiated_throw(model, dynamics.clone(), &timed, solver, control)?;
+        differentiated_throw(model, dynamics.clone(), &timed, &at_start, solver, control)?;
     for m in &mut margins {
         m.gradient.truncate(chunk.len());
     }
@@ -326,10 +347,12 @@ fn chunk_gradient<D: DualDynamics + Clone, const P: usize>(
 
 /// One differentiated solve: the throw, judged on the values, d range / d p along the `P`
 /// seeded directions at its release sample, and the limits' margins with theirs.
+/// `at_start`: (direction, muscle) of first onsets at t = 0 ([`initial_jump`]).
 fn differentiated_throw<D: DualDynamics, const P: usize>(
     model: &Model,
     dynamics: D,
     timed: &[Vec<TimedActivation<Dual<P>>>],
+    at_start: &[(usize, usize)],
     solver: &Rosenbrock,
     control: SensitivityControl<P>,
 ) -> Result<(Throw, [f64; P], Vec<LimitMargin>), ThrowError> {
@@ -345,6 +368,10 @@ fn differentiated_throw<D: DualDynamics, const P: usize>(
     let mut system = DualArmSystem::new(model, dynamics, pieces);
     let y0 = initial_state(model);
     let mut y: Vec<Dual<P>> = y0.iter().map(|&x| Dual::constant(x)).collect();
+    for &(k, muscle) in at_start {
+        let jump = initial_jump(model, &system, &y0, muscle);
+        system.add_start_jump(k, jump);
+    }
     let n = model.n_segments();
     let mut samples: Vec<Dual<P>> = Vec::with_capacity(times.len() * dim);
     let mut observe = |_: f64, y: &[Dual<P>]| {
@@ -400,6 +427,43 @@ fn differentiated_throw<D: DualDynamics, const P: usize>(
     });
     let margins = limit_margins(model, &system, &traj.times_s, &samples, rk);
     Ok((throw, d, margins))
+}
+
+/// `∂y(0⁺)/∂τ` for a first onset of `muscle` at τ = 0, moved later: the jump term of a
+/// breakpoint at the start, `g_y f⁻ − f⁺`, with `f⁻` the first piece's equations with
+/// that muscle passive, `f⁺` as they are, and `g` its CC reset at the onset (the start's
+/// state already has zero SEC stretch, so `g` leaves it, not its derivatives, alone).
+fn initial_jump<D: DualDynamics, const P: usize>(
+    model: &Model,
+    system: &DualArmSystem<D, P>,
+    y0: &[f64],
+    muscle: usize,
+) -> Vec<f64> {
+    let dim = y0.len();
+    let first = &system.plain.pieces()[0];
+    let mut f_plus = vec![0.0; dim];
+    system
+        .plain
+        .dynamics
+        .rhs(0.0, y0, &first.muscles, &mut f_plus);
+    let mut passive = first.muscles.clone();
+    passive[muscle] = MusclePhase::PASSIVE;
+    let mut f_minus = vec![0.0; dim];
+    system.plain.dynamics.rhs(0.0, y0, &passive, &mut f_minus);
+    // g_y f⁻ as the derivative of the reset along f⁻.
+    let mut along: Vec<Dual<1>> = y0
+        .iter()
+        .zip(&f_minus)
+        .map(|(&x, &f)| Dual::new(x, [f]))
+        .collect();
+    let mut reset = vec![false; model.n_muscles()];
+    reset[muscle] = true;
+    reset_cc_over(&model.muscles, &reset, &mut along);
+    along
+        .iter()
+        .zip(&f_plus)
+        .map(|(g, f)| g.eps[0] - f)
+        .collect()
 }
 
 /// Each Table M3 limit's margin over the judged samples, at the sample where it is
