@@ -1,7 +1,8 @@
 //! The table of docs/gradients.md: d range / d time of the bundled arm's throw, exact
 //! (forward sensitivities at rtol 1e-10) against central differences of whole throws
 //! (rtol 1e-12, steps of ±10 µs; one-sided, of second order, for onsets at t = 0), for
-//! the spec's schedule and one with every time moved.
+//! the spec's schedule and one with every time moved; then, for the moved schedule, the
+//! worst time at loose tolerances with and without the derivatives in the error norm.
 //!
 //! `cargo run --release --example gradient_check`
 
@@ -85,6 +86,46 @@ fn main() {
                 if d.one_sided { " (to later)" } else { "" },
                 if same { "" } else { " (release moves)" },
                 (exact - cd).abs() / cd.abs().max(1.0)
+            );
+        }
+    }
+
+    // docs/gradients.md, "The step control": the moved schedule's gradient at loose
+    // tolerances, with the values alone choosing the steps and with the derivatives in
+    // the error norm, against the converged one (rtol 1e-13).
+    let at = |rtol: f64, steps| {
+        let s = Rosenbrock::new(Method::Rodas5P, Options::tolerances(rtol, rtol * 1e-2));
+        simulate_with_gradient(&m, Arm::from_model(&m).unwrap(), &moved, &s, steps)
+            .unwrap()
+            .times
+    };
+    let converged = at(1e-13, GradientSteps::Controlled);
+    println!("\nmoved, against rtol 1e-13:\n");
+    println!("| rtol | steps chosen by | worst time | its d range/dt (m/s) | converged (m/s) | relative error |");
+    println!("| --- | --- | --- | ---: | ---: | ---: |");
+    for rtol in [1e-6, 1e-8] {
+        for (steps, label) in [
+            (GradientSteps::ValuesOnly, "the values alone"),
+            (GradientSteps::Controlled, "values and derivatives"),
+        ] {
+            let got = at(rtol, steps);
+            let (worst, err) = got
+                .iter()
+                .zip(&converged)
+                .map(|(a, b)| {
+                    let (a, b) = (a.d_range_m_per_s.unwrap(), b.d_range_m_per_s.unwrap());
+                    (a, b, (a - b).abs() / b.abs().max(1.0))
+                })
+                .enumerate()
+                .fold(
+                    (0, 0.0),
+                    |w, (k, (_, _, e))| if e > w.1 { (k, e) } else { w },
+                );
+            println!(
+                "| {rtol:e} | {label} | `{}` | {:+.4} | {:+.4} | {err:.1e} |",
+                got[worst].name,
+                got[worst].d_range_m_per_s.unwrap(),
+                converged[worst].d_range_m_per_s.unwrap()
             );
         }
     }

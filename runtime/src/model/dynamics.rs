@@ -232,12 +232,15 @@ impl<D: ArmDynamics> rosenbrock::System for ArmSystem<D> {
 /// for bit (their rows and columns of the step's matrix are the identity's); a sample
 /// between steps is interpolated by the dense output, `(1 − θ)·y + θ·y_new + …`, which
 /// can round a constant by an ulp. `y0` is the initial state.
-pub fn hold_locked(model: &Model, y0: &[f64], y: &mut [f64]) {
+///
+/// Over any number type: a sample carrying derivatives (dual numbers) gets constants
+/// there, whose derivatives are zero.
+pub fn hold_locked<R: Real>(model: &Model, y0: &[f64], y: &mut [R]) {
     let n = model.n_segments();
     for (j, s) in model.segments.iter().enumerate() {
         if s.joint.locked {
-            y[j] = y0[j];
-            y[n + j] = 0.0;
+            y[j] = R::splat(y0[j]);
+            y[n + j] = R::splat(0.0);
         }
     }
 }

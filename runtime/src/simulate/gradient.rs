@@ -24,7 +24,9 @@ use model_spec::{LimitsJudged, Model};
 use rosenbrock::{Rosenbrock, SensitivityControl};
 use serde::Serialize;
 
-use crate::model::dynamics::{initial_state, piece_at, reset_cc_over, DualArmSystem, DualDynamics};
+use crate::model::dynamics::{
+    hold_locked, initial_state, piece_at, reset_cc_over, DualArmSystem, DualDynamics,
+};
 use crate::model::kinematics::{projectile_range_gradient, Chain};
 use crate::model::schedule::{pieces_over, MusclePhase, Schedule, TimedActivation};
 use crate::simulate::throw::{
@@ -39,7 +41,7 @@ pub const MAX_DIRECTIONS: usize = 16;
 /// is weighted as the state's own. 10 ms is the order of the thesis's timing grids (5 to
 /// 25 ms) and of the activation's rise (τa = 5 ms). Measured on the bundled arm with a
 /// random schedule (docs/gradients.md): at rtol 1e-6 the worst time's derivative was
-/// 3.4e-4 (relative) from the converged one with 10 ms and 3.5e-4 with 1 ms; with the
+/// 3.6e-4 (relative) from the converged one with 10 ms and 8.1e-4 with 1 ms; with the
 /// values alone choosing the steps, d range/d EE.on_s came out −1042 m/s against +30.3.
 pub const TIME_SCALE_S: f64 = 0.01;
 
@@ -372,18 +374,12 @@ fn differentiated_throw<D: DualDynamics, const P: usize>(
         let jump = initial_jump(model, &system, &y0, muscle);
         system.add_start_jump(k, jump);
     }
-    let n = model.n_segments();
     let mut samples: Vec<Dual<P>> = Vec::with_capacity(times.len() * dim);
     let mut observe = |_: f64, y: &[Dual<P>]| {
         let at = samples.len();
         samples.extend_from_slice(y);
         // Locked joints at their exact angle and at rest, as the plain throw's samples.
-        for (j, s) in model.segments.iter().enumerate() {
-            if s.joint.locked {
-                samples[at + j] = Dual::constant(y0[j]);
-                samples[at + n + j] = Dual::constant(0.0);
-            }
-        }
+        hold_locked(model, &y0, &mut samples[at..]);
     };
     let stats = D::integrate_dual(
         control,
