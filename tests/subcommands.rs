@@ -963,6 +963,70 @@ fn optimize_improves_the_start_and_saves_its_optimum() {
 }
 
 #[test]
+fn optimize_by_gradient_reports_its_gradients_hops_and_cost() {
+    let args = [
+        "optimize",
+        "--search",
+        "gradient",
+        "--vary",
+        "SE.on_s,EE.on_s",
+        "--rtol",
+        "1e-6",
+        "--hops",
+        "1",
+        "--quiet",
+    ];
+    let v = json(&[&args[..], &["--json"]].concat());
+    assert_eq!(v["search"], "gradient");
+    assert_eq!(v["constraints"], "limits as constraints");
+    assert_eq!(v["acceptable"], true);
+    assert!(num(&v["final_range_m"]) >= num(&v["start_range_m"]));
+    let (throws, gradients) = (
+        v["evaluations"].as_u64().unwrap(),
+        v["gradients"].as_u64().unwrap(),
+    );
+    assert!(
+        gradients >= 1 && throws >= gradients,
+        "{throws} throws, {gradients} gradients"
+    );
+    assert_eq!(v["hops"], 1);
+    assert_eq!(v["hop_ranges_m"].as_array().unwrap().len(), 1);
+    assert_eq!(v["cost"]["gradient_throws"], v["gradients"]);
+    // A differentiated throw costs more than a plain one.
+    assert!(num(&v["throw_equivalents"]) > (throws + gradients) as f64);
+    let text = ok(&args);
+    let search = line_of(&text, "search");
+    assert!(
+        search.contains(&format!(
+            "gradient: {throws} throws and {gradients} gradients"
+        )),
+        "{search}"
+    );
+    assert!(line_of(&text, "integrator").ends_with("limits as constraints"));
+    // What the gradient search cannot take is refused, with why.
+    for (extra, why) in [
+        (
+            &["--vary", "set:muscles.SE.mmax_nm=70:90"][..],
+            "the gradient search differentiates on and off times only",
+        ),
+        (
+            &["--penalty", "10"][..],
+            "--penalty ranks Nelder-Mead's unacceptable throws",
+        ),
+        (
+            &["--limit-samples", "10"][..],
+            "checks the limits at the 1 ms samples",
+        ),
+    ] {
+        let err = fails_in(
+            root(),
+            &[&["optimize", "--search", "gradient", "--quiet"][..], extra].concat(),
+        );
+        assert!(err.contains(why), "{extra:?}: {err}");
+    }
+}
+
+#[test]
 fn optimize_from_batch_starts_at_the_batch_s_best() {
     let dir = tmp("from-batch");
     let exp = small(&dir);

@@ -11,7 +11,7 @@ use runtime::study::batch::best_of_batch;
 use runtime::study::batch::{self, Progress as BatchProgress, RunOptions};
 use runtime::study::experiment::{parse_experiment, Plan};
 use runtime::study::optimize::arm::{
-    default_vary, optimize_arm, parse_vary, ArmOptions, ArmProblem,
+    default_vary, optimize_arm, parse_vary, ArmOptions, ArmProblem, Search,
 };
 use runtime::study::optimize::nelder_mead::{
     minimize, Bounds, Constraints, Eval, Minimum, OptimizeError, Options, Progress, Stop,
@@ -439,4 +439,174 @@ fn starts_from_the_best_acceptable_throw_of_a_batch() {
     let e = best_of_batch(&plan, "index,x\n", &out).unwrap_err();
     assert!(e.to_string().contains("header"), "{e}");
     std::fs::remove_dir_all(dir).unwrap();
+}
+
+// --- the gradient search -----------------------------------------------------------------
+
+/// The poor throw of `improves_a_poor_throw_of_the_arm_and_keeps_it_acceptable`, its
+/// three agonist onsets varied.
+fn poor_three_onsets(rtol: f64) -> ArmProblem {
+    let mut spec = bundled();
+    spec.throw.end_time_s = 0.45;
+    for (m, t) in [("SE", 0.15), ("EE", 0.2), ("WF", 0.22)] {
+        spec.schedule
+            .iter_mut()
+            .find(|e| e.muscle == m)
+            .unwrap()
+            .on_s = t;
+    }
+    let vary: Vec<String> = ["SE.on_s", "EE.on_s", "WF.on_s"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    ArmProblem::new(spec, PathBuf::from("arm.ron"), &vary, solver(rtol), 0.01).unwrap()
+}
+
+fn gradient_search(hops: usize) -> ArmOptions {
+    ArmOptions {
+        search: Search::Gradient,
+        hops,
+        max_evals: 400,
+        ..ArmOptions::default()
+    }
+}
+
+#[test]
+fn the_gradient_search_climbs_to_a_kkt_point_on_the_limits() {
+    let p = poor_three_onsets(1e-6);
+    let r = optimize_arm(&p, &gradient_search(0), &mut quiet()).unwrap();
+    let (_, start) = r.start.clone().unwrap();
+    assert!(r.best.acceptable);
+    assert!(
+        r.best.range_m > start.range_m + 1.0,
+        "start {:.3} m, final {:.3} m",
+        start.range_m,
+        r.best.range_m
+    );
+    // The optimum is its throw.
+    let (model, th) = p.throw_at(&r.best_x).unwrap();
+    assert_eq!(th.range_m, r.best.range_m);
+    // First-order optimality, from an independent differentiated throw: the range's
+    // gradient is a non-negative combination of the gradients of the limits it lies on
+    // (here a single one suffices to check: the residual of the best fit is small).
+    let arm = runtime::model::generated::arm::Arm::from_model(&model).unwrap();
+    let g = runtime::simulate::gradient::simulate_with_gradient(
+        &model,
+        arm,
+        &model.schedule,
+        &p.solver,
+        runtime::simulate::gradient::GradientSteps::Controlled,
+    )
+    .unwrap();
+    let names = ["SE.on_s", "EE.on_s", "WF.on_s"];
+    let pick = |v: &dyn Fn(usize) -> f64| -> Vec<f64> {
+        names
+            .iter()
+            .map(|n| v(g.times.iter().position(|t| t.name == *n).unwrap()))
+            .collect()
+    };
+    let d_range = pick(&|k| g.times[k].d_range_followed_m_per_s);
+    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let active: Vec<_> = g.margins.iter().filter(|m| m.margin.abs() < 1e-4).collect();
+    assert!(
+        !active.is_empty(),
+        "the optimum lies on no limit: {:?}",
+        g.margins
+    );
+    // The least-squares residual of d_range against the active limits' gradients.
+    let columns: Vec<Vec<f64>> = active.iter().map(|m| pick(&|k| m.gradient[k])).collect();
+    let residual = least_squares_residual(&columns, &d_range);
+    assert!(
+        residual < 0.02 * norm(&d_range),
+        "|r| = {residual} against |∇range| = {}: {d_range:?}, active {:?}",
+        norm(&d_range),
+        active
+            .iter()
+            .map(|m| m.limit.to_string())
+            .collect::<Vec<_>>()
+    );
+    eprintln!(
+        "{} throws, {} gradients; {:.4} -> {:.4} m; residual {residual:.3e} of {:.3e}; on {:?}",
+        r.evaluations,
+        r.gradients,
+        start.range_m,
+        r.best.range_m,
+        norm(&d_range),
+        active
+            .iter()
+            .map(|m| m.limit.to_string())
+            .collect::<Vec<_>>()
+    );
+    // The work, so that a regression shows: 11 throws and 11 gradients when written.
+    assert!(
+        r.gradients <= 16 && r.evaluations <= 16,
+        "{} gradients, {} throws",
+        r.gradients,
+        r.evaluations
+    );
+    let cost = r.cost.unwrap();
+    assert_eq!(cost.gradient_throws, r.gradients);
+    assert!(cost.throw_equivalents() > (r.evaluations + r.gradients) as f64);
+}
+
+/// |b − A x| for the least-squares x, A given by columns (Gram–Schmidt).
+fn least_squares_residual(columns: &[Vec<f64>], b: &[f64]) -> f64 {
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let mut basis: Vec<Vec<f64>> = Vec::new();
+    for c in columns {
+        let mut v = c.clone();
+        for q in &basis {
+            let r = dot(q, &v);
+            v.iter_mut().zip(q).for_each(|(x, q)| *x -= r * q);
+        }
+        let n = dot(&v, &v).sqrt();
+        if n > 1e-12 {
+            basis.push(v.iter().map(|x| x / n).collect());
+        }
+    }
+    let mut r = b.to_vec();
+    for q in &basis {
+        let c = dot(q, &r);
+        r.iter_mut().zip(q).for_each(|(x, q)| *x -= c * q);
+    }
+    dot(&r, &r).sqrt()
+}
+
+#[test]
+fn the_gradient_search_is_reproducible_and_its_hops_keep_the_best() {
+    let p = poor_three_onsets(1e-6);
+    let once = optimize_arm(&p, &gradient_search(2), &mut quiet()).unwrap();
+    let again = optimize_arm(&p, &gradient_search(2), &mut quiet()).unwrap();
+    assert_eq!(once.best_x, again.best_x);
+    assert_eq!(
+        (once.evaluations, once.gradients),
+        (again.evaluations, again.gradients)
+    );
+    assert_eq!(once.hops, 2);
+    assert!(once.hop_ranges.iter().all(|&r| r <= once.best.range_m));
+    let none = optimize_arm(&p, &gradient_search(0), &mut quiet()).unwrap();
+    assert!(once.best.range_m >= none.best.range_m);
+}
+
+#[test]
+fn the_gradient_search_takes_on_and_off_times_only() {
+    let vary = vec![
+        "SE.on_s".to_string(),
+        "set:muscles.SE.mmax_nm=70:90".to_string(),
+    ];
+    let p = ArmProblem::new(
+        bundled(),
+        PathBuf::from("arm.ron"),
+        &vary,
+        solver(1e-6),
+        0.01,
+    )
+    .unwrap();
+    match optimize_arm(&p, &gradient_search(0), &mut quiet()) {
+        Err(OptimizeError::Input(s)) => assert_eq!(
+            s,
+            "--vary set:muscles.SE.mmax_nm: the gradient search differentiates on and off times only (MUSCLE.on_s, MUSCLE.off_s); use the Nelder-Mead search for it"
+        ),
+        other => panic!("{:?}", other.map(|o| o.best.range_m)),
+    }
 }

@@ -8,7 +8,9 @@ use std::time::Instant;
 use model_spec::Model;
 use runtime::simulate::throw::Throw;
 use runtime::study::batch::best_of_batch;
-use runtime::study::optimize::arm::{optimize_arm, ArmOptimum, ArmOptions, ArmProblem};
+use runtime::study::optimize::arm::{
+    optimize_arm, ArmOptimum, ArmOptions, ArmProblem, Search, SearchStop,
+};
 use runtime::study::optimize::nelder_mead::{Constraints, OptimizeError, Progress};
 
 use crate::args::{self, ModelArgs};
@@ -36,7 +38,20 @@ pub struct OptimizeArgs {
     /// The experiment file that produced --from-batch's CSV.
     #[arg(long, value_name = "FILE", requires = "from_batch")]
     pub experiment: Option<PathBuf>,
-    /// Throws to simulate at most.
+    /// The search: `nelder-mead`, a simplex that needs only throws and takes any
+    /// variable, or `gradient`, trust-region SQP on the exact derivatives of the on and
+    /// off times with the limits as constraints (docs/optimisation.md).
+    #[arg(long, value_enum, default_value_t = SearchArg::NelderMead)]
+    pub search: SearchArg,
+    /// `--search gradient`: runs after the first, each from the best point moved at
+    /// random by up to half of --step per time (basin hopping).
+    #[arg(long, default_value_t = 3)]
+    pub hops: usize,
+    /// `--search gradient`: the hops' seed (the search is deterministic for a seed).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Throws to simulate at most (for `--search gradient`, plain and differentiated
+    /// throws together).
     #[arg(long, default_value_t = 2000)]
     pub max_evals: usize,
     /// Edge of the initial simplex for a time (s).
@@ -64,6 +79,12 @@ pub struct OptimizeArgs {
     /// Print one JSON object instead of the summary.
     #[arg(long)]
     pub json: bool,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SearchArg {
+    NelderMead,
+    Gradient,
 }
 
 fn failure(e: OptimizeError) -> Failure {
@@ -149,8 +170,19 @@ pub fn optimize(a: &OptimizeArgs) -> Result<(), Failure> {
             None => Constraints::FeasibilityFirst,
         },
         threads: a.threads,
+        search: match a.search {
+            SearchArg::NelderMead => Search::NelderMead,
+            SearchArg::Gradient => Search::Gradient,
+        },
+        hops: a.hops,
+        seed: a.seed,
         ..ArmOptions::default()
     };
+    if a.search == SearchArg::Gradient && a.penalty.is_some() {
+        return Err(Failure::Input(
+            "--penalty ranks Nelder-Mead's unacceptable throws; the gradient search keeps the limits as constraints".into(),
+        ));
+    }
     let threads = crate::args::thread_count(a.threads);
     if !a.quiet {
         eprintln!(
@@ -331,20 +363,46 @@ fn summary(
     if let Some(f) = &a.save_spec {
         let _ = writeln!(s, "  spec        written to {}", f.display());
     }
-    let _ = writeln!(
-        s,
-        "  search      {} throws evaluated, {} iterations, {} restart(s), stopped: {:?}; {:.2} s on {threads} thread(s)",
-        r.evaluations, r.iterations, r.restarts, r.stop, elapsed
-    );
+    match (&r.stop, &r.cost) {
+        (SearchStop::Gradient(stop), Some(cost)) => {
+            let _ = writeln!(
+                s,
+                "  search      gradient: {} throws and {} gradients ({:.0} throw-equivalents), {} iterations, {} restart(s), {} hop(s), stopped: {stop:?}; {:.2} s",
+                r.evaluations,
+                r.gradients,
+                cost.throw_equivalents(),
+                r.iterations,
+                r.restarts,
+                r.hops,
+                elapsed
+            );
+            if !r.hop_ranges.is_empty() {
+                let ranges: Vec<String> = r.hop_ranges.iter().map(|v| format!("{v:.4}")).collect();
+                let _ = writeln!(s, "  hops        reached {} m", ranges.join(", "));
+            }
+        }
+        (stop, _) => {
+            let stop = match stop {
+                SearchStop::NelderMead(s) => format!("{s:?}"),
+                SearchStop::Gradient(s) => format!("{s:?}"),
+            };
+            let _ = writeln!(
+                s,
+                "  search      {} throws evaluated, {} iterations, {} restart(s), stopped: {stop}; {:.2} s on {threads} thread(s)",
+                r.evaluations, r.iterations, r.restarts, elapsed
+            );
+        }
+    }
     let _ = writeln!(
         s,
         "  integrator  {method:?}, rtol {:e}; limits checked {} time(s) per {} ms; {}",
         a.model.rtol(),
         a.limit_samples,
         m.sample_interval_s * 1e3,
-        match a.penalty {
-            Some(mu) => format!("penalty {mu} x normalised limit excess"),
-            None => "feasibility first".into(),
+        match (a.search, a.penalty) {
+            (SearchArg::Gradient, _) => "limits as constraints".into(),
+            (_, Some(mu)) => format!("penalty {mu} x normalised limit excess"),
+            (_, None) => "feasibility first".into(),
         }
     );
     s
@@ -408,10 +466,20 @@ fn json(
         "method": format!("{method:?}"),
         "rtol": a.model.rtol(),
         "limit_samples": a.limit_samples,
-        "constraints": match a.penalty {
-            Some(mu) => format!("penalty {mu}"),
-            None => "feasibility first".into(),
+        "constraints": match (a.search, a.penalty) {
+            (SearchArg::Gradient, _) => "limits as constraints".to_string(),
+            (_, Some(mu)) => format!("penalty {mu}"),
+            (_, None) => "feasibility first".into(),
         },
+        "search": match a.search {
+            SearchArg::NelderMead => "nelder-mead",
+            SearchArg::Gradient => "gradient",
+        },
+        "gradients": r.gradients,
+        "hops": r.hops,
+        "hop_ranges_m": r.hop_ranges,
+        "cost": r.cost,
+        "throw_equivalents": r.cost.map_or(r.evaluations as f64, |c| c.throw_equivalents()),
     });
     Ok(v.to_string())
 }

@@ -150,6 +150,12 @@ pub struct TimeDerivative {
     /// (only a one-sided change exists), or coincides with another event of the schedule.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub why_not: Option<&'static str>,
+    /// d range_m / d time (m/s) of the release sample the differentiated solve chose,
+    /// given also where `d_range_m_per_s` is `None`: at a kink it is the derivative of the
+    /// branch the throw is on (of a first onset at 0, the right one), which a gradient
+    /// search can still follow. Not in the `--json` output.
+    #[serde(skip)]
+    pub d_range_followed_m_per_s: f64,
 }
 
 /// How far a throw stays from one Table M3 limit, and how that changes with the times.
@@ -217,8 +223,23 @@ pub fn simulate_with_gradient<D: DualDynamics + Clone>(
     steps: GradientSteps,
 ) -> Result<ThrowGradient, ThrowError> {
     let throw = simulate(model, dynamics.clone(), schedule, solver, Detail::Summary)?;
+    gradient_of(model, dynamics, schedule, solver, steps, throw)
+}
+
+/// [`simulate_with_gradient`] for a plain throw already simulated: `throw` must be
+/// [`simulate`]'s result for the same `model`, `dynamics`, `schedule` and `solver` (at
+/// any detail); it is returned in [`ThrowGradient::throw`] as it is.
+pub fn gradient_of<D: DualDynamics + Clone>(
+    model: &Model,
+    dynamics: D,
+    schedule: &Schedule,
+    solver: &Rosenbrock,
+    steps: GradientSteps,
+    throw: Throw,
+) -> Result<ThrowGradient, ThrowError> {
     let params = schedule_times(schedule);
     let mut d_range: Vec<Option<f64>> = Vec::with_capacity(params.len());
+    let mut followed: Vec<f64> = Vec::with_capacity(params.len());
     let mut work = crate::simulate::throw::Work::default();
     let mut solves = 0;
     let mut margins: Vec<LimitMargin> = Vec::new();
@@ -232,6 +253,7 @@ pub fn simulate_with_gradient<D: DualDynamics + Clone>(
         // The derivative is that of the differentiated solve's release sample; if the
         // plain throw releases at another, the range is not differentiable here.
         let same = c.release_sample == throw.release_sample;
+        followed.extend_from_slice(&c.d_range);
         d_range.extend(c.d_range.into_iter().map(|x| same.then_some(x)));
         if margins.is_empty() {
             margins = c.margins;
@@ -246,7 +268,8 @@ pub fn simulate_with_gradient<D: DualDynamics + Clone>(
     let times = params
         .iter()
         .zip(d_range)
-        .map(|(t, d)| {
+        .zip(followed)
+        .map(|((t, d), followed)| {
             let why_not = not_differentiable(t, schedule, model.end_time_s).or(match d {
                 None => Some("the release moves to another sample within the tolerance"),
                 Some(_) => None,
@@ -257,6 +280,7 @@ pub fn simulate_with_gradient<D: DualDynamics + Clone>(
                 d_range_m_per_s: if why_not.is_none() { d } else { None },
                 one_sided: is_onset_at_start(t, schedule),
                 why_not,
+                d_range_followed_m_per_s: followed,
             }
         })
         .collect();

@@ -7,11 +7,15 @@ use model_spec::{ArmSpec, Model, ScheduleEntry, Side};
 use rosenbrock::Rosenbrock;
 
 use crate::model::generated::arm::Arm;
+use crate::simulate::gradient::{
+    gradient_of, schedule_times, GradientSteps, ScheduleTime, TimeKind,
+};
 use crate::simulate::throw::{simulate, Detail, Limit, Throw, ThrowError};
 use crate::study::experiment::{apply_all, InputsError, Variable, VariableError};
 use crate::study::optimize::nelder_mead::{
-    minimize, Bounds, Constraints, Eval, OptimizeError, Options, Progress, Stop,
+    minimize, Bounds, Constraints, Eval, OptimizeError, Options, Point, Progress, Stop,
 };
+use crate::study::optimize::sqp::{self, Linear, SqpOptions, SqpProgress, SqpStop};
 
 /// One variable of an arm search.
 #[derive(Debug, Clone, PartialEq)]
@@ -468,10 +472,73 @@ pub struct ArmOptimum {
     pub best_model: Model,
     /// Acceptable, always.
     pub best: Throw,
+    /// Plain throws simulated (for the gradient search: its trial points).
     pub evaluations: usize,
     pub iterations: usize,
     pub restarts: usize,
-    pub stop: Stop,
+    pub stop: SearchStop,
+    /// Throws differentiated (the gradient search; 0 for Nelder–Mead).
+    pub gradients: usize,
+    /// What the search cost in time, where measured (the gradient search).
+    pub cost: Option<SearchCost>,
+    /// The gradient search's hops made, and the range each one's run reached (m).
+    pub hops: usize,
+    pub hop_ranges: Vec<f64>,
+}
+
+/// SplitMix64 (Steele, Lea and Flood 2014): a seeded, portable stream for the hops.
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    /// Uniform in [0, 1).
+    fn unit(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// Why a search stopped: Nelder–Mead's reason or the gradient search's.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(untagged)]
+pub enum SearchStop {
+    NelderMead(Stop),
+    Gradient(SqpStop),
+}
+
+/// The time a gradient search spent in throws, to express its cost in plain throws.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct SearchCost {
+    /// Plain throws and the time they took (s, one thread).
+    pub plain_throws: usize,
+    pub plain_s: f64,
+    /// Differentiated throws and the time they took (s).
+    pub gradient_throws: usize,
+    pub gradient_s: f64,
+}
+
+impl SearchCost {
+    /// The whole cost in plain throws: the plain ones plus the differentiated ones' time
+    /// over the mean plain throw's, measured in the same run.
+    pub fn throw_equivalents(&self) -> f64 {
+        let per_throw = self.plain_s / self.plain_throws.max(1) as f64;
+        self.plain_throws as f64 + self.gradient_s / per_throw
+    }
+}
+
+/// The search method of [`optimize_arm`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Search {
+    /// The bounded Nelder–Mead simplex with restarts ([`super::nelder_mead`]): needs
+    /// nothing but throws, takes any variable.
+    #[default]
+    NelderMead,
+    /// Trust-region SQP on exact gradients ([`super::sqp`]): the schedule's on and off
+    /// times only, the limits at the 1 ms samples.
+    Gradient,
 }
 
 /// Settings of [`optimize_arm`].
@@ -488,6 +555,11 @@ pub struct ArmOptions {
     pub parallel: bool,
     /// Threads for the throws evaluated together (0: all cores). Not in the result.
     pub threads: usize,
+    pub search: Search,
+    /// Gradient search: runs from the best point moved at random by up to half a step
+    /// per variable, after the first, and their seed.
+    pub hops: usize,
+    pub seed: u64,
 }
 
 impl Default for ArmOptions {
@@ -500,6 +572,9 @@ impl Default for ArmOptions {
             max_restarts: 20,
             parallel: true,
             threads: 0,
+            search: Search::NelderMead,
+            hops: 3,
+            seed: 1,
         }
     }
 }
@@ -511,6 +586,21 @@ pub fn optimize_arm(
     opts: &ArmOptions,
     progress: &mut (dyn FnMut(&Progress) + Send),
 ) -> Result<ArmOptimum, OptimizeError> {
+    if opts.search == Search::Gradient {
+        return optimize_arm_gradient(problem, opts, &mut |p: &SqpProgress| {
+            let best = p.best_feasible.map(|v| Point {
+                x: Vec::new(),
+                eval: Eval::feasible(v),
+            });
+            progress(&Progress {
+                evaluations: p.evaluations,
+                iterations: p.iteration,
+                restarts: 0,
+                best_feasible: best.as_ref(),
+                restarted: false,
+            })
+        });
+    }
     let x0 = problem.start();
     let mut o = Options::new(problem.steps());
     o.max_evals = opts.max_evals;
@@ -553,6 +643,398 @@ pub fn optimize_arm(
         evaluations: m.evaluations,
         iterations: m.iterations,
         restarts: m.restarts,
-        stop: m.stop,
+        stop: SearchStop::NelderMead(m.stop),
+        gradients: 0,
+        hops: 0,
+        hop_ranges: Vec::new(),
+        cost: None,
+    })
+}
+
+/// Table M3's limits in the order of [`crate::simulate::gradient::LimitMargin`]s: each
+/// joint's smallest and largest angle (proximal to distal), then each muscle's torque;
+/// with the unit a margin is divided by to make the constraints comparable (as
+/// [`limit_excess`]: 1 rad for an angle, the limit itself for a torque).
+fn limits_in_order(model: &Model) -> Vec<(Limit, f64)> {
+    let mut out = Vec::new();
+    for s in &model.segments {
+        let joint = s.joint.name.clone();
+        out.push((
+            Limit::MinAngle {
+                joint: joint.clone(),
+            },
+            1.0,
+        ));
+        out.push((Limit::MaxAngle { joint }, 1.0));
+    }
+    for m in &model.muscles {
+        out.push((
+            Limit::Torque {
+                muscle: m.name.clone(),
+            },
+            m.torque_limit_nm.abs().max(f64::MIN_POSITIVE),
+        ));
+    }
+    out
+}
+
+/// The smallest separation the gradient search keeps between consecutive times of one
+/// muscle (an onset and its offset, an offset and the next onset): the sample interval,
+/// the separation [`schedule_excess`] asks of Nelder–Mead's points. Times that coincide
+/// are a kink of the range, where no derivative exists.
+fn order_separation(model: &Model) -> f64 {
+    model.sample_interval_s
+}
+
+/// The arm as an [`sqp::Problem`]: value −range (m), one constraint per Table M3 limit.
+struct GradientArm<'a> {
+    problem: &'a ArmProblem,
+    /// Per variable, its time's index in [`schedule_times`] of the models.
+    time_index: Vec<usize>,
+    limits: Vec<(Limit, f64)>,
+    /// The last evaluated point's model and throw, for its gradient.
+    last: Option<(Vec<f64>, Model, Throw)>,
+    cost: SearchCost,
+}
+
+impl GradientArm<'_> {
+    fn sample(&self, th: &Throw) -> sqp::Sample {
+        let mut violation = vec![0.0; self.limits.len()];
+        for v in &th.violations {
+            if let Some(j) = self.limits.iter().position(|(l, _)| *l == v.limit) {
+                violation[j] = v.max_excess.max(f64::MIN_POSITIVE) / self.limits[j].1;
+            }
+        }
+        sqp::Sample {
+            value: -th.range_m,
+            violation,
+        }
+    }
+}
+
+impl sqp::Problem for GradientArm<'_> {
+    fn dim(&self) -> usize {
+        self.time_index.len()
+    }
+
+    fn evaluate(&mut self, x: &[f64]) -> Option<sqp::Sample> {
+        let model = self.problem.model_at(x).ok()?;
+        let started = std::time::Instant::now();
+        let th = self.problem.simulate(&model);
+        self.cost.plain_s += started.elapsed().as_secs_f64();
+        self.cost.plain_throws += 1;
+        let th = th.ok()?;
+        let s = self.sample(&th);
+        self.last = Some((x.to_vec(), model, th));
+        Some(s)
+    }
+
+    fn gradient(&mut self, x: &[f64], _: &sqp::Sample) -> Option<sqp::Gradient> {
+        let (at, model, th) = self.last.clone()?;
+        if at != x {
+            return None;
+        }
+        let arm = Arm::from_model(&model).ok()?;
+        let started = std::time::Instant::now();
+        let g = gradient_of(
+            &model,
+            arm,
+            &model.schedule,
+            &self.problem.solver,
+            GradientSteps::Controlled,
+            th,
+        );
+        self.cost.gradient_s += started.elapsed().as_secs_f64();
+        self.cost.gradient_throws += 1;
+        let g = g.ok()?;
+        if g.margins.len() != self.limits.len()
+            || g.margins
+                .iter()
+                .zip(&self.limits)
+                .any(|(m, (l, _))| m.limit != *l)
+        {
+            return None;
+        }
+        Some(sqp::Gradient {
+            value: self
+                .time_index
+                .iter()
+                .map(|&k| -g.times[k].d_range_followed_m_per_s)
+                .collect(),
+            constraints: g
+                .margins
+                .iter()
+                .zip(&self.limits)
+                .map(|(m, (_, unit))| m.margin / unit)
+                .collect(),
+            constraint_gradients: g
+                .margins
+                .iter()
+                .zip(&self.limits)
+                .map(|(m, (_, unit))| {
+                    self.time_index
+                        .iter()
+                        .map(|&k| m.gradient[k] / unit)
+                        .collect()
+                })
+                .collect(),
+        })
+    }
+}
+
+/// [`optimize_arm`] with [`Search::Gradient`]: trust-region SQP from the start, the limits
+/// as constraints, the schedule's order as linear constraints. `opts.max_evals` bounds
+/// the plain throws and the differentiated ones together.
+pub fn optimize_arm_gradient(
+    problem: &ArmProblem,
+    opts: &ArmOptions,
+    progress: &mut dyn FnMut(&SqpProgress),
+) -> Result<ArmOptimum, OptimizeError> {
+    let input = OptimizeError::Input;
+    if problem.limit_samples > 1 {
+        return Err(input(
+            "the gradient search checks the limits at the 1 ms samples: --limit-samples needs the Nelder-Mead search".into(),
+        ));
+    }
+    let x0 = problem.start();
+    let model0 = problem
+        .model_at(&x0)
+        .map_err(|e| input(format!("the start: {e}")))?;
+    // Each variable's time among the model's schedule times. The model lists a muscle's
+    // activations by onset, the spec (and the variables' `[k]`) as written: match them by
+    // rank, which the order constraints below keep.
+    let times = schedule_times(&model0.schedule);
+    let muscle_index = |name: &str| model0.muscles.iter().position(|m| m.name == name);
+    let mut time_index = Vec::new();
+    for p in &problem.params {
+        let (muscle, k, kind) = match &p.var {
+            Variable::Onset { muscle, k } => (muscle, *k, TimeKind::On),
+            Variable::Offset { muscle, k } => (muscle, *k, TimeKind::Off),
+            _ => {
+                return Err(input(format!(
+                    "--vary {}: the gradient search differentiates on and off times only (MUSCLE.on_s, MUSCLE.off_s); use the Nelder-Mead search for it",
+                    p.name
+                )))
+            }
+        };
+        let mi = muscle_index(muscle)
+            .ok_or_else(|| input(format!("--vary {}: no such muscle", p.name)))?;
+        let listed: Vec<f64> = problem
+            .base
+            .schedule
+            .iter()
+            .filter(|e| e.muscle == *muscle)
+            .map(|e| e.on_s)
+            .collect();
+        let on = listed[k];
+        let rank = listed.iter().filter(|&&o| o < on).count()
+            + listed[..k].iter().filter(|&&o| o == on).count();
+        let t = ScheduleTime {
+            muscle: mi,
+            activation: rank,
+            kind,
+        };
+        let at = times.iter().position(|u| *u == t).ok_or_else(|| {
+            OptimizeError::Internal(format!("{}: not among the schedule's times", p.name))
+        })?;
+        time_index.push(at);
+    }
+    // The schedule's order: each muscle's times, in order, at least the separation apart.
+    let sep = order_separation(&model0);
+    let mut linear = Vec::new();
+    for (mi, acts) in model0.schedule.iter().enumerate() {
+        let mut sequence: Vec<(ScheduleTime, f64)> = Vec::new();
+        for (a, act) in acts.iter().enumerate() {
+            let at = |kind| ScheduleTime {
+                muscle: mi,
+                activation: a,
+                kind,
+            };
+            sequence.push((at(TimeKind::On), act.on_s));
+            if let Some(off) = act.off_s {
+                sequence.push((at(TimeKind::Off), off));
+            }
+        }
+        for w in sequence.windows(2) {
+            let var = |t: &ScheduleTime| time_index.iter().position(|&k| times[k] == *t);
+            let (first, second) = (var(&w[0].0), var(&w[1].0));
+            if first.is_none() && second.is_none() {
+                continue;
+            }
+            let mut coefficients = vec![0.0; problem.dim()];
+            let mut bound = sep;
+            match second {
+                Some(i) => coefficients[i] += 1.0,
+                None => bound -= w[1].1,
+            }
+            match first {
+                Some(i) => coefficients[i] -= 1.0,
+                None => bound += w[0].1,
+            }
+            linear.push(Linear {
+                coefficients,
+                bound,
+            });
+        }
+    }
+    let mut arm = GradientArm {
+        problem,
+        time_index,
+        limits: limits_in_order(&model0),
+        last: None,
+        cost: SearchCost {
+            plain_throws: 0,
+            plain_s: 0.0,
+            gradient_throws: 0,
+            gradient_s: 0.0,
+        },
+    };
+    let mut o = SqpOptions::new(problem.steps());
+    // A run ends where its model promises less than a tenth of `f_tol_m` (10 µm by
+    // default): the hops, not a tighter polish, are where the range is won.
+    o.f_tol = 0.1 * opts.f_tol_m;
+    let bounds = problem.bounds();
+    // Restarts, as Nelder–Mead's: a fresh Hessian and trust region from the best point,
+    // while a run gains more than `f_tol_m`. The range's kinks (the release moving to
+    // another sample, a limit's tightest sample moving) can stall a quasi-Newton model
+    // that a fresh one gets past.
+    let (mut evaluations, mut gradients, mut iterations, mut restarts, mut hops) = (0, 0, 0, 0, 0);
+    let mut hop_ranges = Vec::new();
+    let mut best: Option<(Vec<f64>, f64)> = None;
+    let mut from = x0.clone();
+    let stop = loop {
+        o.max_evals = opts
+            .max_evals
+            .saturating_sub(evaluations + gradients)
+            .max(2);
+        o.max_gradients = o.max_evals;
+        let (e0, g0) = (evaluations, gradients);
+        let mut forward = |p: &SqpProgress| {
+            progress(&SqpProgress {
+                evaluations: p.evaluations + e0,
+                gradients: p.gradients + g0,
+                ..*p
+            })
+        };
+        let r = sqp::minimize(
+            &mut arm,
+            &from,
+            &bounds.lo,
+            &bounds.hi,
+            &linear,
+            &o,
+            &mut forward,
+        )
+        .map_err(|e| input(e.to_string()))?;
+        evaluations += r.evaluations;
+        gradients += r.gradients;
+        iterations += r.iterations;
+        let before = best.as_ref().map(|b| b.1);
+        if let Some((x, s)) = &r.best_feasible {
+            if before.is_none_or(|b| -s.value > b) {
+                best = Some((x.clone(), -s.value));
+            }
+        }
+        let gained = match (before, &best) {
+            (Some(b), Some((_, now))) => now - b > opts.f_tol_m,
+            (None, Some(_)) => true,
+            _ => false,
+        };
+        if !gained
+            || r.stop == SqpStop::Budget
+            || restarts >= opts.max_restarts
+            || evaluations + gradients >= opts.max_evals
+        {
+            break r.stop;
+        }
+        restarts += 1;
+        from = best.as_ref().expect("gained").0.clone();
+    };
+    // Hops (basin hopping): the range has many local optima a few milliseconds apart
+    // (docs/optimisation.md), and a local search stops at the first. Each hop starts a
+    // run from the best point moved by up to half a step per variable (seeded, so the
+    // search is reproducible), and keeps its optimum if it is better.
+    let steps = problem.steps();
+    let mut rng = SplitMix64(opts.seed);
+    for _ in 0..opts.hops {
+        if evaluations + gradients >= opts.max_evals {
+            break;
+        }
+        let Some((bx, br)) = best.clone() else { break };
+        let x: Vec<f64> = bx
+            .iter()
+            .zip(&steps)
+            .enumerate()
+            .map(|(i, (v, step))| (v + step * (rng.unit() - 0.5)).clamp(bounds.lo[i], bounds.hi[i]))
+            .collect();
+        hops += 1;
+        o.max_evals = opts
+            .max_evals
+            .saturating_sub(evaluations + gradients)
+            .max(2);
+        o.max_gradients = o.max_evals;
+        // A hop that breaks the schedule's order, or whose start cannot be simulated, is
+        // spent without a run.
+        let (e0, g0) = (evaluations, gradients);
+        let mut forward = |p: &SqpProgress| {
+            progress(&SqpProgress {
+                evaluations: p.evaluations + e0,
+                gradients: p.gradients + g0,
+                ..*p
+            })
+        };
+        let Ok(r) = sqp::minimize(
+            &mut arm,
+            &x,
+            &bounds.lo,
+            &bounds.hi,
+            &linear,
+            &o,
+            &mut forward,
+        ) else {
+            continue;
+        };
+        evaluations += r.evaluations;
+        gradients += r.gradients;
+        iterations += r.iterations;
+        if let Some((x, s)) = &r.best_feasible {
+            hop_ranges.push(-s.value);
+            if -s.value > br {
+                best = Some((x.clone(), -s.value));
+            }
+        }
+    }
+    let (best_x, _) = best.ok_or_else(|| {
+        OptimizeError::NoFeasible(format!(
+            "no acceptable throw in {evaluations} throws and {gradients} gradients"
+        ))
+    })?;
+    let (best_model, th) = problem
+        .throw_at(&best_x)
+        .map_err(|e| OptimizeError::Internal(format!("the optimum does not re-simulate: {e}")))?;
+    if !th.acceptable {
+        return Err(OptimizeError::Internal(
+            "the optimum's throw differs when simulated again".into(),
+        ));
+    }
+    let best_spec = problem
+        .spec_at(&best_x)
+        .map_err(|e| OptimizeError::Internal(e.to_string()))?;
+    Ok(ArmOptimum {
+        names: problem.params.iter().map(|p| p.name.clone()).collect(),
+        start: problem.throw_at(&x0),
+        start_x: x0,
+        best_x,
+        best_spec,
+        best_model,
+        best: th,
+        evaluations,
+        iterations,
+        restarts,
+        stop: SearchStop::Gradient(stop),
+        gradients,
+        hops,
+        hop_ranges,
+        cost: Some(arm.cost),
     })
 }

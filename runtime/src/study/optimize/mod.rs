@@ -6,7 +6,12 @@
 //! - [`arm`]: a throw's range as a function of named activation times (and spec numbers),
 //!   built by the same spec edits and validation as `throwsim throw` and `throwsim
 //!   batch` ([`crate::study::experiment::Variable::apply`]), with Table M3's limits as
-//!   the constraints.
+//!   the constraints;
+//! - [`sqp`] (with its subproblem [`qp`]): a gradient-based search with inequality
+//!   constraints, for an objective that also returns exact gradients (the throw's, from
+//!   [`crate::simulate::gradient`]).
 
 pub mod arm;
 pub mod nelder_mead;
+pub mod qp;
+pub mod sqp;
