@@ -1027,6 +1027,48 @@ fn optimize_by_gradient_reports_its_gradients_hops_and_cost() {
 }
 
 #[test]
+fn optimize_by_cma_es_runs_whole_generations_in_lanes() {
+    let args = [
+        "optimize",
+        "--search",
+        "cma-es",
+        "--vary",
+        "SE.on_s,EE.on_s",
+        "--rtol",
+        "1e-6",
+        "--max-evals",
+        "40",
+        "--quiet",
+        "--json",
+    ];
+    let v = json(&args);
+    assert_eq!(v["search"], "cma-es");
+    assert_eq!(v["acceptable"], true);
+    // The start and two generations of 16 fit in 40 throws; a third would not.
+    assert_eq!(
+        (v["evaluations"].as_u64(), v["iterations"].as_u64()),
+        (Some(33), Some(2))
+    );
+    assert_eq!(v["stop"], "Budget");
+    assert!(num(&v["final_range_m"]) >= num(&v["start_range_m"]));
+    let err = fails_in(
+        root(),
+        &[
+            "optimize",
+            "--search",
+            "cma-es",
+            "--population",
+            "12",
+            "--quiet",
+        ],
+    );
+    assert!(
+        err.contains("--population 12: must be a multiple of the lane width, 8"),
+        "{err}"
+    );
+}
+
+#[test]
 fn optimize_from_batch_starts_at_the_batch_s_best() {
     let dir = tmp("from-batch");
     let exp = small(&dir);

@@ -610,3 +610,59 @@ fn the_gradient_search_takes_on_and_off_times_only() {
         other => panic!("{:?}", other.map(|o| o.best.range_m)),
     }
 }
+
+// --- CMA-ES --------------------------------------------------------------------------------
+
+fn cma_es(threads: usize, seed: u64) -> ArmOptions {
+    ArmOptions {
+        search: Search::CmaEs,
+        max_evals: 160,
+        threads,
+        seed,
+        ..ArmOptions::default()
+    }
+}
+
+#[test]
+fn cma_es_improves_a_poor_throw_identically_on_any_number_of_threads() {
+    let p = poor_three_onsets(1e-6);
+    let one = optimize_arm(&p, &cma_es(1, 3), &mut quiet()).unwrap();
+    let two = optimize_arm(&p, &cma_es(2, 3), &mut quiet()).unwrap();
+    assert_eq!(one.best_x, two.best_x);
+    assert_eq!(one.best.range_m, two.best.range_m);
+    let (_, start) = one.start.clone().unwrap();
+    assert!(one.best.acceptable);
+    assert!(
+        one.best.range_m > start.range_m + 1.0,
+        "start {:.3} m, final {:.3} m",
+        start.range_m,
+        one.best.range_m
+    );
+    // The start and whole generations of 16 within the budget of 160.
+    assert_eq!((one.evaluations, one.iterations), (145, 9));
+    // The throw reported is the throw alone (the search ran it in a lane).
+    let (_, th) = p.throw_at(&one.best_x).unwrap();
+    assert_eq!(th.range_m, one.best.range_m);
+    for (x, prm) in one.best_x.iter().zip(&p.params) {
+        assert!(prm.lo <= *x && *x <= prm.hi);
+    }
+    // Another seed, another search.
+    let other = optimize_arm(&p, &cma_es(1, 4), &mut quiet()).unwrap();
+    assert_ne!(other.best_x, one.best_x);
+}
+
+#[test]
+fn cma_es_populations_fill_whole_lanes() {
+    let p = poor_three_onsets(1e-6);
+    let opts = ArmOptions {
+        population: 12,
+        ..cma_es(1, 1)
+    };
+    match optimize_arm(&p, &opts, &mut quiet()) {
+        Err(OptimizeError::Input(s)) => assert_eq!(
+            s,
+            "--population 12: must be a multiple of the lane width, 8"
+        ),
+        other => panic!("{:?}", other.map(|o| o.best.range_m)),
+    }
+}

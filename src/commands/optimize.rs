@@ -39,17 +39,22 @@ pub struct OptimizeArgs {
     #[arg(long, value_name = "FILE", requires = "from_batch")]
     pub experiment: Option<PathBuf>,
     /// The search: `nelder-mead`, a simplex that needs only throws and takes any
-    /// variable, or `gradient`, trust-region SQP on the exact derivatives of the on and
-    /// off times with the limits as constraints (docs/optimisation.md).
+    /// variable; `gradient`, trust-region SQP on the exact derivatives of the on and off
+    /// times with the limits as constraints; or `cma-es`, a global evolution strategy
+    /// whose generations run in SIMD lanes (docs/optimisation.md).
     #[arg(long, value_enum, default_value_t = SearchArg::NelderMead)]
     pub search: SearchArg,
     /// `--search gradient`: runs after the first, each from the best point moved at
     /// random by up to half of --step per time (basin hopping).
     #[arg(long, default_value_t = 3)]
     pub hops: usize,
-    /// `--search gradient`: the hops' seed (the search is deterministic for a seed).
+    /// `--search gradient` and `cma-es`: the seed of the hops and of the samples (the
+    /// search is deterministic for a seed, on any number of threads).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// `--search cma-es`: throws a generation, a multiple of the lane width (8).
+    #[arg(long, default_value_t = 16)]
+    pub population: usize,
     /// Throws to simulate at most (for `--search gradient`, plain and differentiated
     /// throws together).
     #[arg(long, default_value_t = 2000)]
@@ -85,6 +90,7 @@ pub struct OptimizeArgs {
 pub enum SearchArg {
     NelderMead,
     Gradient,
+    CmaEs,
 }
 
 fn failure(e: OptimizeError) -> Failure {
@@ -173,14 +179,16 @@ pub fn optimize(a: &OptimizeArgs) -> Result<(), Failure> {
         search: match a.search {
             SearchArg::NelderMead => Search::NelderMead,
             SearchArg::Gradient => Search::Gradient,
+            SearchArg::CmaEs => Search::CmaEs,
         },
         hops: a.hops,
         seed: a.seed,
+        population: a.population,
         ..ArmOptions::default()
     };
-    if a.search == SearchArg::Gradient && a.penalty.is_some() {
+    if a.search != SearchArg::NelderMead && a.penalty.is_some() {
         return Err(Failure::Input(
-            "--penalty ranks Nelder-Mead's unacceptable throws; the gradient search keeps the limits as constraints".into(),
+            "--penalty ranks Nelder-Mead's unacceptable throws; the gradient search keeps the limits as constraints and CMA-ES ranks feasibility first".into(),
         ));
     }
     let threads = crate::args::thread_count(a.threads);
@@ -385,11 +393,16 @@ fn summary(
             let stop = match stop {
                 SearchStop::NelderMead(s) => format!("{s:?}"),
                 SearchStop::Gradient(s) => format!("{s:?}"),
+                SearchStop::CmaEs(s) => format!("{s:?}"),
+            };
+            let (iterations, restarts) = match a.search {
+                SearchArg::CmaEs => ("generations", String::new()),
+                _ => ("iterations", format!(", {} restart(s)", r.restarts)),
             };
             let _ = writeln!(
                 s,
-                "  search      {} throws evaluated, {} iterations, {} restart(s), stopped: {stop}; {:.2} s on {threads} thread(s)",
-                r.evaluations, r.iterations, r.restarts, elapsed
+                "  search      {} throws evaluated, {} {iterations}{restarts}, stopped: {stop}; {:.2} s on {threads} thread(s)",
+                r.evaluations, r.iterations, elapsed
             );
         }
     }
@@ -401,6 +414,10 @@ fn summary(
         m.sample_interval_s * 1e3,
         match (a.search, a.penalty) {
             (SearchArg::Gradient, _) => "limits as constraints".into(),
+            (SearchArg::CmaEs, _) => format!(
+                "feasibility first; {} throws a generation in lanes, seed {}",
+                a.population, a.seed
+            ),
             (_, Some(mu)) => format!("penalty {mu} x normalised limit excess"),
             (_, None) => "feasibility first".into(),
         }
@@ -468,12 +485,14 @@ fn json(
         "limit_samples": a.limit_samples,
         "constraints": match (a.search, a.penalty) {
             (SearchArg::Gradient, _) => "limits as constraints".to_string(),
+            (SearchArg::CmaEs, _) => "feasibility first".to_string(),
             (_, Some(mu)) => format!("penalty {mu}"),
             (_, None) => "feasibility first".into(),
         },
         "search": match a.search {
             SearchArg::NelderMead => "nelder-mead",
             SearchArg::Gradient => "gradient",
+            SearchArg::CmaEs => "cma-es",
         },
         "gradients": r.gradients,
         "hops": r.hops,

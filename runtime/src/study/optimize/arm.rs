@@ -12,6 +12,7 @@ use crate::simulate::gradient::{
 };
 use crate::simulate::throw::{simulate, Detail, Limit, Throw, ThrowError};
 use crate::study::experiment::{apply_all, InputsError, Variable, VariableError};
+use crate::study::optimize::cma_es::{CmaEs, SplitMix64};
 use crate::study::optimize::nelder_mead::{
     minimize, Bounds, Constraints, Eval, OptimizeError, Options, Point, Progress, Stop,
 };
@@ -429,33 +430,42 @@ impl ArmProblem {
     /// ([`limit_excess`]); a schedule out of order ranks after every simulated throw by
     /// its excess; other invalid inputs and failed integrations are not evaluable.
     pub fn evaluate(&self, x: &[f64]) -> Eval {
-        let spec = match self.spec_at(x) {
-            Ok(s) => s,
-            Err(_) => return Eval::FAILED,
-        };
-        let model = match model_spec::check(&spec, &self.spec_path) {
-            Ok(m) => m,
-            Err(_) => {
-                let ex = schedule_excess(&spec);
-                return if ex > 0.0 {
-                    Eval {
-                        value: f64::INFINITY,
-                        violation: SCHEDULE_TIER + ex,
-                    }
-                } else {
-                    Eval::FAILED
-                };
-            }
-        };
-        match self.simulate(&model) {
-            Err(_) => Eval::FAILED,
-            Ok(th) if th.acceptable => Eval::feasible(-th.range_m),
-            Ok(th) => Eval {
-                value: -th.range_m,
-                // Strictly positive and below the schedule tier.
-                violation: limit_excess(&th).clamp(f64::MIN_POSITIVE, SCHEDULE_TIER * 0.999),
-            },
+        match self.model_or_eval(x) {
+            Ok(model) => throw_eval(self.simulate(&model)),
+            Err(e) => e,
         }
+    }
+
+    /// The validated model at `x`, or the evaluation of a point that has none: a
+    /// schedule out of order ranks after every simulated throw by its excess, other
+    /// invalid inputs are not evaluable.
+    fn model_or_eval(&self, x: &[f64]) -> Result<Model, Eval> {
+        let spec = self.spec_at(x).map_err(|_| Eval::FAILED)?;
+        model_spec::check(&spec, &self.spec_path).map_err(|_| {
+            let ex = schedule_excess(&spec);
+            if ex > 0.0 {
+                Eval {
+                    value: f64::INFINITY,
+                    violation: SCHEDULE_TIER + ex,
+                }
+            } else {
+                Eval::FAILED
+            }
+        })
+    }
+}
+
+/// A throw's evaluation: minus its range, its normalised limit excess as the violation; a
+/// failed integration is not evaluable.
+fn throw_eval(th: Result<Throw, ThrowError>) -> Eval {
+    match th {
+        Err(_) => Eval::FAILED,
+        Ok(th) if th.acceptable => Eval::feasible(-th.range_m),
+        Ok(th) => Eval {
+            value: -th.range_m,
+            // Strictly positive and below the schedule tier.
+            violation: limit_excess(&th).clamp(f64::MIN_POSITIVE, SCHEDULE_TIER * 0.999),
+        },
     }
 }
 
@@ -486,27 +496,22 @@ pub struct ArmOptimum {
     pub hop_ranges: Vec<f64>,
 }
 
-/// SplitMix64 (Steele, Lea and Flood 2014): a seeded, portable stream for the hops.
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 /// Why a search stopped: Nelder–Mead's reason or the gradient search's.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(untagged)]
 pub enum SearchStop {
     NelderMead(Stop),
     Gradient(SqpStop),
+    CmaEs(CmaStop),
+}
+
+/// Why a CMA-ES search stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum CmaStop {
+    /// The distribution's largest axis shrank below `x_tol_rel` of a step.
+    Converged,
+    /// The next generation would pass `max_evals`.
+    Budget,
 }
 
 /// The time a gradient search spent in throws, to express its cost in plain throws.
@@ -539,6 +544,10 @@ pub enum Search {
     /// Trust-region SQP on exact gradients ([`super::sqp`]): the schedule's on and off
     /// times only, the limits at the 1 ms samples.
     Gradient,
+    /// CMA-ES ([`super::cma_es`]), a global search: each generation's throws run
+    /// together in SIMD lanes and on the threads; any variable; the limits at the 1 ms
+    /// samples.
+    CmaEs,
 }
 
 /// Settings of [`optimize_arm`].
@@ -560,6 +569,9 @@ pub struct ArmOptions {
     /// per variable, after the first, and their seed.
     pub hops: usize,
     pub seed: u64,
+    /// CMA-ES: throws a generation, a multiple of the lane width
+    /// ([`crate::simulate::lanes::LANES`]).
+    pub population: usize,
 }
 
 impl Default for ArmOptions {
@@ -575,6 +587,7 @@ impl Default for ArmOptions {
             search: Search::NelderMead,
             hops: 3,
             seed: 1,
+            population: 2 * crate::simulate::lanes::LANES,
         }
     }
 }
@@ -600,6 +613,9 @@ pub fn optimize_arm(
                 restarted: false,
             })
         });
+    }
+    if opts.search == Search::CmaEs {
+        return optimize_arm_cma_es(problem, opts, progress);
     }
     let x0 = problem.start();
     let mut o = Options::new(problem.steps());
@@ -1036,5 +1052,158 @@ pub fn optimize_arm_gradient(
         hops,
         hop_ranges,
         cost: Some(arm.cost),
+    })
+}
+
+/// [`optimize_arm`] with [`Search::CmaEs`]: generations of `opts.population` throws from a
+/// distribution around the start, of a step's spread per variable, until its largest
+/// axis is below `opts.x_tol_rel` of a step or the budget would be passed. A point
+/// outside the bounds is simulated at its nearest point within them and ranks as
+/// unacceptable by its distance (in steps), so the search learns to stay inside.
+pub fn optimize_arm_cma_es(
+    problem: &ArmProblem,
+    opts: &ArmOptions,
+    progress: &mut (dyn FnMut(&Progress) + Send),
+) -> Result<ArmOptimum, OptimizeError> {
+    use rayon::prelude::*;
+    let input = OptimizeError::Input;
+    let lanes = crate::simulate::lanes::LANES;
+    if problem.limit_samples > 1 {
+        return Err(input(
+            "CMA-ES runs its throws in lanes, which check the limits at the 1 ms samples: --limit-samples needs the Nelder-Mead search".into(),
+        ));
+    }
+    if opts.population < lanes || !opts.population.is_multiple_of(lanes) {
+        return Err(input(format!(
+            "--population {}: must be a multiple of the lane width, {lanes}",
+            opts.population
+        )));
+    }
+    let x0 = problem.start();
+    let steps = problem.steps();
+    let bounds = problem.bounds();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads)
+        .build()
+        .map_err(|e| OptimizeError::Internal(format!("cannot start threads: {e}")))?;
+    let mut es = CmaEs::new(&x0, &steps, 1.0, opts.population, opts.seed);
+    // The start counts, as Nelder–Mead's does: the search never returns less.
+    let start = problem.throw_at(&x0);
+    let mut best: Option<Point> = match &start {
+        Ok((_, th)) if th.acceptable => Some(Point {
+            x: x0.clone(),
+            eval: Eval::feasible(-th.range_m),
+        }),
+        _ => None,
+    };
+    let mut evaluations = 1;
+    let stop = loop {
+        if evaluations + opts.population > opts.max_evals {
+            break CmaStop::Budget;
+        }
+        if es.generation() > 0 && es.spread() < opts.x_tol_rel {
+            break CmaStop::Converged;
+        }
+        let asked = es.ask();
+        // Each point at its nearest within the bounds, and how far outside it was.
+        let inside: Vec<(Vec<f64>, f64)> = asked
+            .iter()
+            .map(|x| {
+                let mut y = x.clone();
+                bounds.project(&mut y);
+                let out = x
+                    .iter()
+                    .zip(&y)
+                    .zip(&steps)
+                    .map(|((a, b), s)| ((a - b) / s).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                (y, out)
+            })
+            .collect();
+        let models: Vec<Result<Model, Eval>> = inside
+            .iter()
+            .map(|(y, _)| problem.model_or_eval(y))
+            .collect();
+        let valid: Vec<&Model> = models.iter().filter_map(|m| m.as_ref().ok()).collect();
+        // The throws in lanes, a lane-width chunk per task: a throw's numbers do not
+        // depend on its lane or its chunk, so neither do the threads.
+        let throws: Vec<Result<Throw, ThrowError>> = pool.install(|| {
+            valid
+                .par_chunks(lanes)
+                .map(|chunk| crate::simulate::lanes::simulate_many(chunk, &problem.solver))
+                .collect::<Vec<_>>()
+                .into_iter()
+                .flatten()
+                .collect()
+        });
+        evaluations += opts.population;
+        let mut throws = throws.into_iter();
+        let evals: Vec<Eval> = models
+            .iter()
+            .zip(&inside)
+            .map(|(m, (_, out))| {
+                let e = match m {
+                    Ok(_) => throw_eval(throws.next().expect("one throw per valid model")),
+                    Err(e) => *e,
+                };
+                if *out > 0.0 {
+                    Eval {
+                        value: e.value,
+                        violation: e.violation.max(f64::MIN_POSITIVE) + out,
+                    }
+                } else {
+                    e
+                }
+            })
+            .collect();
+        for ((y, _), e) in inside.iter().zip(&evals) {
+            if e.is_feasible() && best.as_ref().is_none_or(|b| e.value < b.eval.value) {
+                best = Some(Point {
+                    x: y.clone(),
+                    eval: *e,
+                });
+            }
+        }
+        es.tell(&evals);
+        progress(&Progress {
+            evaluations,
+            iterations: es.generation(),
+            restarts: 0,
+            best_feasible: best.as_ref(),
+            restarted: false,
+        });
+    };
+    let best = best.ok_or_else(|| {
+        OptimizeError::NoFeasible(format!("no acceptable throw in {evaluations} evaluations"))
+    })?;
+    let (best_model, th) = problem
+        .throw_at(&best.x)
+        .map_err(|e| OptimizeError::Internal(format!("the optimum does not re-simulate: {e}")))?;
+    // A throw in a lane is the throw alone, bit for bit.
+    if !th.acceptable || th.range_m != -best.eval.value {
+        return Err(OptimizeError::Internal(
+            "the optimum's throw differs when simulated again".into(),
+        ));
+    }
+    let best_spec = problem
+        .spec_at(&best.x)
+        .map_err(|e| OptimizeError::Internal(e.to_string()))?;
+    Ok(ArmOptimum {
+        names: problem.params.iter().map(|p| p.name.clone()).collect(),
+        start,
+        start_x: x0,
+        best_x: best.x,
+        best_spec,
+        best_model,
+        best: th,
+        evaluations,
+        iterations: es.generation(),
+        restarts: 0,
+        stop: SearchStop::CmaEs(stop),
+        gradients: 0,
+        cost: None,
+        hops: 0,
+        hop_ranges: Vec::new(),
     })
 }

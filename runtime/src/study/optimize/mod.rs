@@ -9,9 +9,12 @@
 //!   the constraints;
 //! - [`sqp`] (with its subproblem [`qp`]): a gradient-based search with inequality
 //!   constraints, for an objective that also returns exact gradients (the throw's, from
-//!   [`crate::simulate::gradient`]).
+//!   [`crate::simulate::gradient`]);
+//! - [`cma_es`]: an ask/tell CMA-ES, a global option whose populations the arm
+//!   evaluates in SIMD lanes.
 
 pub mod arm;
+pub mod cma_es;
 pub mod nelder_mead;
 pub mod qp;
 pub mod sqp;
