@@ -324,22 +324,8 @@ fn a_schedule_out_of_order_ranks_after_every_simulated_throw() {
 
 #[test]
 fn improves_a_poor_throw_of_the_arm_and_keeps_it_acceptable() {
-    // The thesis's poor throw (agonists SE 0.15, EE 0.20, WF 0.22 s); a short throw and
-    // a modest budget keep the test fast.
-    let mut spec = bundled();
-    spec.throw.end_time_s = 0.45;
-    for (m, t) in [("SE", 0.15), ("EE", 0.2), ("WF", 0.22)] {
-        spec.schedule
-            .iter_mut()
-            .find(|e| e.muscle == m)
-            .unwrap()
-            .on_s = t;
-    }
-    let vary: Vec<String> = ["SE.on_s", "EE.on_s", "WF.on_s"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    let p = ArmProblem::new(spec, PathBuf::from("arm.ron"), &vary, solver(1e-6), 0.01).unwrap();
+    // A short throw and a modest budget keep the test fast.
+    let p = poor_three_onsets(1e-6);
     let opts = ArmOptions {
         max_evals: 120,
         ..ArmOptions::default()
@@ -443,7 +429,7 @@ fn starts_from_the_best_acceptable_throw_of_a_batch() {
 
 // --- the gradient search -----------------------------------------------------------------
 
-/// The poor throw of `improves_a_poor_throw_of_the_arm_and_keeps_it_acceptable`, its
+/// The thesis's poor throw (agonists SE 0.15, EE 0.20, WF 0.22 s) in a 0.45 s run, its
 /// three agonist onsets varied.
 fn poor_three_onsets(rtol: f64) -> ArmProblem {
     let mut spec = bundled();

@@ -12,7 +12,7 @@ use crate::simulate::gradient::{
 };
 use crate::simulate::throw::{simulate, Detail, Limit, Throw, ThrowError};
 use crate::study::experiment::{apply_all, InputsError, Variable, VariableError};
-use crate::study::optimize::cma_es::{CmaEs, SplitMix64};
+use crate::study::optimize::cma_es::CmaEs;
 use crate::study::optimize::nelder_mead::{
     minimize, Bounds, Constraints, Eval, OptimizeError, Options, Point, Progress, Stop,
 };
@@ -637,17 +637,7 @@ pub fn optimize_arm(
             m.evaluations, m.best.eval.violation
         ))
     })?;
-    let (best_model, th) = problem
-        .throw_at(&best.x)
-        .map_err(|e| OptimizeError::Internal(format!("the optimum does not re-simulate: {e}")))?;
-    if !th.acceptable || th.range_m != -best.eval.value {
-        return Err(OptimizeError::Internal(
-            "the optimum's throw differs when simulated again".into(),
-        ));
-    }
-    let best_spec = problem
-        .spec_at(&best.x)
-        .map_err(|e| OptimizeError::Internal(e.to_string()))?;
+    let (best_model, th, best_spec) = resimulate(problem, &best.x, -best.eval.value)?;
     Ok(ArmOptimum {
         best_spec,
         names: problem.params.iter().map(|p| p.name.clone()).collect(),
@@ -665,6 +655,27 @@ pub fn optimize_arm(
         hop_ranges: Vec::new(),
         cost: None,
     })
+}
+
+/// The optimum at `x` simulated again, with its spec: it must be acceptable and give the
+/// range the search saw, `range_m`, to the bit.
+fn resimulate(
+    problem: &ArmProblem,
+    x: &[f64],
+    range_m: f64,
+) -> Result<(Model, Throw, ArmSpec), OptimizeError> {
+    let (model, th) = problem
+        .throw_at(x)
+        .map_err(|e| OptimizeError::Internal(format!("the optimum does not re-simulate: {e}")))?;
+    if !th.acceptable || th.range_m != range_m {
+        return Err(OptimizeError::Internal(
+            "the optimum's throw differs when simulated again".into(),
+        ));
+    }
+    let spec = problem
+        .spec_at(x)
+        .map_err(|e| OptimizeError::Internal(e.to_string()))?;
+    Ok((model, th, spec))
 }
 
 /// Table M3's limits in the order of [`crate::simulate::gradient::LimitMargin`]s: each
@@ -746,7 +757,7 @@ impl sqp::Problem for GradientArm<'_> {
     }
 
     fn gradient(&mut self, x: &[f64], _: &sqp::Sample) -> Option<sqp::Gradient> {
-        let (at, model, th) = self.last.clone()?;
+        let (at, model, th) = self.last.take()?;
         if at != x {
             return None;
         }
@@ -971,7 +982,7 @@ pub fn optimize_arm_gradient(
     // run from the best point moved by up to half a step per variable (seeded, so the
     // search is reproducible), and keeps its optimum if it is better.
     let steps = problem.steps();
-    let mut rng = SplitMix64(opts.seed);
+    let mut rng = testkit::SplitMix64(opts.seed);
     for _ in 0..opts.hops {
         if evaluations + gradients >= opts.max_evals {
             break;
@@ -981,7 +992,9 @@ pub fn optimize_arm_gradient(
             .iter()
             .zip(&steps)
             .enumerate()
-            .map(|(i, (v, step))| (v + step * (rng.unit() - 0.5)).clamp(bounds.lo[i], bounds.hi[i]))
+            .map(|(i, (v, step))| {
+                (v + step * (rng.next_f64() - 0.5)).clamp(bounds.lo[i], bounds.hi[i])
+            })
             .collect();
         hops += 1;
         o.max_evals = opts
@@ -1020,22 +1033,12 @@ pub fn optimize_arm_gradient(
             }
         }
     }
-    let (best_x, _) = best.ok_or_else(|| {
+    let (best_x, best_range) = best.ok_or_else(|| {
         OptimizeError::NoFeasible(format!(
             "no acceptable throw in {evaluations} throws and {gradients} gradients"
         ))
     })?;
-    let (best_model, th) = problem
-        .throw_at(&best_x)
-        .map_err(|e| OptimizeError::Internal(format!("the optimum does not re-simulate: {e}")))?;
-    if !th.acceptable {
-        return Err(OptimizeError::Internal(
-            "the optimum's throw differs when simulated again".into(),
-        ));
-    }
-    let best_spec = problem
-        .spec_at(&best_x)
-        .map_err(|e| OptimizeError::Internal(e.to_string()))?;
+    let (best_model, th, best_spec) = resimulate(problem, &best_x, best_range)?;
     Ok(ArmOptimum {
         names: problem.params.iter().map(|p| p.name.clone()).collect(),
         start: problem.throw_at(&x0),
@@ -1177,18 +1180,8 @@ pub fn optimize_arm_cma_es(
     let best = best.ok_or_else(|| {
         OptimizeError::NoFeasible(format!("no acceptable throw in {evaluations} evaluations"))
     })?;
-    let (best_model, th) = problem
-        .throw_at(&best.x)
-        .map_err(|e| OptimizeError::Internal(format!("the optimum does not re-simulate: {e}")))?;
     // A throw in a lane is the throw alone, bit for bit.
-    if !th.acceptable || th.range_m != -best.eval.value {
-        return Err(OptimizeError::Internal(
-            "the optimum's throw differs when simulated again".into(),
-        ));
-    }
-    let best_spec = problem
-        .spec_at(&best.x)
-        .map_err(|e| OptimizeError::Internal(e.to_string()))?;
+    let (best_model, th, best_spec) = resimulate(problem, &best.x, -best.eval.value)?;
     Ok(ArmOptimum {
         names: problem.params.iter().map(|p| p.name.clone()).collect(),
         start,

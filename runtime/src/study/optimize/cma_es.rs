@@ -5,37 +5,21 @@
 //! [`Eval`]'s order (feasible points by value, then the others by violation), so the
 //! limits are handled as Nelder–Mead's feasibility-first rule handles them.
 //!
-//! Reproducible: the normal samples come from a seeded SplitMix64 stream by Box–Muller,
+//! Reproducible: the normal samples come from a seeded SplitMix64 stream (the
+//! workspace's, `testkit`) by Box–Muller,
 //! the eigendecomposition is a fixed cyclic Jacobi sweep, and nothing depends on the
 //! order in which the caller evaluates the points.
 
+use testkit::SplitMix64;
+
 use super::nelder_mead::Eval;
 
-/// SplitMix64 (Steele, Lea and Flood 2014): a seeded, portable stream.
-#[derive(Debug, Clone)]
-pub struct SplitMix64(pub u64);
-
-impl SplitMix64 {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// Standard normal (Box–Muller, the cosine branch only: one draw per two uniforms,
-    /// so that the stream's use never depends on how many were asked before).
-    pub fn normal(&mut self) -> f64 {
-        let u1 = 1.0 - self.unit(); // (0, 1]
-        let u2 = self.unit();
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-    }
+/// A standard normal draw (Box–Muller, the cosine branch only: one draw per two
+/// uniforms, so that the stream's use never depends on how many were asked before).
+fn normal(rng: &mut SplitMix64) -> f64 {
+    let u1 = 1.0 - rng.next_f64(); // (0, 1]
+    let u2 = rng.next_f64();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
 /// The strategy's state. Coordinates are the caller's, divided by `scale`.
@@ -145,7 +129,7 @@ impl CmaEs {
         let n = self.n;
         self.asked = (0..self.lambda)
             .map(|_| {
-                let z: Vec<f64> = (0..n).map(|_| self.rng.normal()).collect();
+                let z: Vec<f64> = (0..n).map(|_| normal(&mut self.rng)).collect();
                 (0..n)
                     .map(|i| {
                         (0..n)
