@@ -35,6 +35,7 @@ fn main() {
             schedule,
             &solver,
             GradientSteps::Controlled,
+            &[],
         )
         .unwrap();
         println!("\n{label}: range {:.4} m\n", g.throw.range_m);
@@ -95,7 +96,7 @@ fn main() {
     // the error norm, against the converged one (rtol 1e-13).
     let at = |rtol: f64, steps| {
         let s = Rosenbrock::new(Method::Rodas5P, Options::tolerances(rtol, rtol * 1e-2));
-        simulate_with_gradient(&m, Arm::from_model(&m).unwrap(), &moved, &s, steps)
+        simulate_with_gradient(&m, Arm::from_model(&m).unwrap(), &moved, &s, steps, &[])
             .unwrap()
             .times
     };

@@ -1231,3 +1231,60 @@ fn throw_gradient_reports_d_range_by_the_experiment_files_keys() {
     let se = line_of(&text, "SE.on_s");
     assert_eq!(words(se)[2], format!("{:+.3}", num(&g["SE.on_s"])));
 }
+
+#[test]
+fn throw_wrt_adds_spec_numbers_to_the_gradient_by_their_paths() {
+    let v = json(&[
+        "throw",
+        "--json",
+        "--rtol",
+        "1e-6",
+        "--wrt",
+        "muscles.SE.mmax_nm",
+        "--wrt",
+        "muscles.EE.sexm_deg",
+    ]);
+    // --wrt implies --gradient: the times are there too, and the numbers by their paths.
+    let g = v["gradient"].as_object().expect("a gradient object");
+    assert_eq!(g.len(), 11);
+    let mmax = num(&g["muscles.SE.mmax_nm"]);
+    assert!(mmax > 0.0, "a stronger SE throws further: {mmax}");
+    assert!(num(&g["muscles.EE.sexm_deg"]).is_finite());
+    // Each margin's derivatives by the same keys.
+    let margins = v["limit_margins"].as_array().unwrap();
+    assert_eq!(margins[6]["limit"], "SE torque_limit_nm");
+    assert_eq!(margins[6]["gradient"].as_object().unwrap().len(), 11);
+    assert!(num(&margins[6]["gradient"]["muscles.SE.mmax_nm"]).is_finite());
+    // The text has a row per number, with its value.
+    let text = ok(&[
+        "throw",
+        "--rtol",
+        "1e-6",
+        "--wrt",
+        "muscles.SE.mmax_nm",
+        "--wrt",
+        "muscles.EE.sexm_deg",
+    ]);
+    let row = words(line_of(&text, "muscles.SE.mmax_nm"));
+    assert_eq!(row[1], "80.0000");
+    assert_eq!(row[2], format!("{mmax:+.6}"));
+    // Every refusal at once, each with its reason.
+    let err = fails_in(
+        root(),
+        &[
+            "throw",
+            "--wrt",
+            "segments.forearm.length_m",
+            "--wrt",
+            "muscles.SE.foo",
+        ],
+    );
+    assert!(
+        err.contains(
+            "--wrt segments.forearm.length_m: it also changes the release's kinematics (segment \
+             lengths, ball, gravity, landing plane), which the gradient holds fixed"
+        ),
+        "{err}"
+    );
+    assert!(err.contains("--wrt muscles.SE.foo: no field foo"), "{err}");
+}

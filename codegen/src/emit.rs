@@ -5,8 +5,9 @@
 //! `R = f64` it evaluates one throw, with `R = lanes::F64s<L>` it evaluates `L` throws
 //! in SIMD lanes, and lane by lane both compute the same bits. A node that depends on
 //! the state, the time or the muscle phases has type `R`; a node of parameters alone is
-//! an `f64` shared by all lanes (hoisted into `Derived`, computed once per parameter set,
-//! when runtime code reads it). A branch on a per-lane condition is `lanes::branch!(c, a,
+//! a number of the parameters' type `S` shared by all lanes (hoisted into `Derived`,
+//! computed once per parameter set, when runtime code reads it): `f64` to simulate, a
+//! `lanes::Dual` to differentiate with respect to the parameters (`Arm<Dual<P>>`). A branch on a per-lane condition is `lanes::branch!(c, a,
 //! b)`: a plain `if` for `f64` (only the branch taken is evaluated); for lanes only the
 //! branch every lane takes, or both blended where lanes differ. It takes no closures,
 //! so that the hot functions (`#[inline(always)]`) compile as one body at whatever
@@ -402,9 +403,13 @@ impl Body<'_> {
         match self.a.constant(id) {
             Some(0.0) => quote!(R::ZERO),
             Some(1.0) => quote!(R::ONE),
-            _ => {
-                let (v, _) = self.expr(id);
+            Some(c) => {
+                let (v, _) = float(c);
                 quote!(R::splat(#v))
+            }
+            None => {
+                let (v, _) = self.expr(id);
+                quote!(::lanes::Scalar::<R>::lift(#v))
             }
         }
     }
@@ -436,7 +441,7 @@ impl Body<'_> {
             let e = if lanes {
                 self.lane_operand(id, Prec::Block)
             } else {
-                self.expr(id).0
+                self.shared_operand(id)
             };
             quote!(else { #e })
         }
@@ -492,8 +497,8 @@ impl Body<'_> {
                     let v = self.operand(x, Prec::Atom);
                     (quote!(#v.powi(#n)), Prec::Atom)
                 } else {
-                    let (v, _) = self.expr(x);
-                    (quote!(::lanes::powi(#v, #n)), Prec::Atom)
+                    let v = self.shared_operand(x);
+                    (quote!(::lanes::Real::powi(#v, #n)), Prec::Atom)
                 }
             }
             Node::Sin(x) => self.function(x, "sin"),
@@ -511,9 +516,9 @@ impl Body<'_> {
                 (quote!(#l.lt(#r)), Prec::Atom)
             }
             Node::Less(x, y) => {
-                let l = self.operand(x, Prec::Add);
-                let r = self.operand(y, Prec::Add);
-                (quote!(#l < #r), Prec::Block)
+                let l = self.shared_operand(x);
+                let r = self.shared_operand(y);
+                (quote!(::lanes::Real::lt(#l, #r)), Prec::Atom)
             }
             // `if p < q { q } else { p }` is `q.max(p)` and `if p < q { p } else { q }` is
             // `p.min(q)`, exactly (NaN and signed zeros included: `Real::max` and
@@ -533,8 +538,8 @@ impl Body<'_> {
                     let r = self.lane_operand(second, Prec::Block);
                     (quote!(#l.#m(#r)), Prec::Atom)
                 } else {
-                    let (l, _) = self.expr(first);
-                    let (r, _) = self.expr(second);
+                    let l = self.shared_operand(first);
+                    let r = self.shared_operand(second);
                     (quote!(::lanes::Real::#m(#l, #r)), Prec::Atom)
                 }
             }
@@ -557,7 +562,7 @@ impl Body<'_> {
                 let x = if lanes {
                     self.lane_operand(x, Prec::Block)
                 } else {
-                    self.expr(x).0
+                    self.shared_operand(x)
                 };
                 let otherwise = self.else_branch(y, lanes);
                 (quote!(if #c { #x } #otherwise), Prec::Block)
@@ -573,8 +578,20 @@ impl Body<'_> {
             let v = self.operand(x, Prec::Atom);
             (quote!(#v.#m()), Prec::Atom)
         } else {
-            let (v, _) = self.expr(x);
-            (quote!(::lanes::#m(#v)), Prec::Atom)
+            let v = self.shared_operand(x);
+            (quote!(::lanes::Real::#m(#v)), Prec::Atom)
+        }
+    }
+
+    /// A parameter-only `id` where a value of the parameters' type `S` is needed (a
+    /// function's argument, a branch's value): a constant is made an `S`.
+    fn shared_operand(&self, id: Id) -> TokenStream {
+        match self.a.constant(id) {
+            Some(c) if !self.bound.contains_key(&id) => {
+                let (v, _) = float(c);
+                quote!(<S as ::lanes::Real>::splat(#v))
+            }
+            _ => self.expr(id).0,
         }
     }
 
@@ -613,6 +630,7 @@ impl Body<'_> {
             "torque_nm",
             "out",
             "R",
+            "S",
         ] {
             names_taken.insert(n.to_string());
         }
@@ -654,8 +672,8 @@ impl Body<'_> {
                     let v = self.operand(x, Prec::Atom);
                     quote!(#v.sin_cos())
                 } else {
-                    let (v, _) = self.expr(x);
-                    quote!(::lanes::sin_cos(#v))
+                    let v = self.shared_operand(x);
+                    quote!(::lanes::Real::sin_cos(#v))
                 };
                 unnamed += 1;
                 let (vs, vc) = (
@@ -825,6 +843,8 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
                     pub fn #name<R: Real>(&self, #timed #out_arg) #ret
                     where
                         f64: Scalar<R>,
+                        S: Scalar<R>,
+                        R: Over<S>,
                     {
                         let (p, d) = (&self.p, &self.d);
                         #stmts
@@ -859,6 +879,8 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
                 pub fn #name<R: Real>(&self, #timed #out_arg) #ret
                 where
                     f64: Scalar<R>,
+                    S: Scalar<R>,
+                    R: Over<S>,
                 {
                     self.#inline_name(#args #out_name)
                 }
@@ -915,6 +937,9 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
 
     // Params
     let p_fields: Vec<Ident> = params.iter().map(|s| id_tok(s)).collect();
+    let p_names: Vec<&String> = params.iter().collect();
+    let p_index: Vec<Literal> = (0..params.len()).map(idx).collect();
+    let n_params = idx(params.len());
     let p_docs: Vec<TokenStream> = sys.params.iter().map(|p| doc(&p.doc)).collect();
     let p_defaults: Vec<TokenStream> = sys.params.iter().map(|p| float(p.default).0).collect();
     let p_sources: Vec<TokenStream> = sys
@@ -961,7 +986,8 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
         doc("Muscle names, in the spec's order."),
         doc("Joint index of each muscle."),
         doc("+1 agonist, −1 antagonist."),
-        doc("Every number the equations read, in SI units. `Default` is the spec's values."),
+        doc("Every number the equations read, in SI units, of type `S`: `f64`, or a `lanes::Dual` \
+             that carries derivatives with respect to some of them. `Default` is the spec's values."),
         doc("The numbers of a validated model of this structure."),
         doc("Parameter-only subexpressions, computed once per parameter set."),
         doc("Per-muscle and per-joint quantities at one instant (one throw, or one per lane)."),
@@ -974,7 +1000,7 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
         "The activation phase of every muscle in the current piece (one throw's, or one per lane).",
     );
     quote! {
-        use ::lanes::{Real, Scalar};
+        use ::lanes::{Over, Real, Scalar};
 
         #d_n
         pub const N_JOINTS: usize = #n_l;
@@ -1004,10 +1030,28 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
         #(#muscle_consts)*
         #(#jac_consts)*
 
+        /// Number of fields of [`Params`].
+        pub const N_PARAMS: usize = #n_params;
+        /// The fields of [`Params`], in order (the index of [`Params::map`]).
+        pub const PARAM_NAMES: [&str; N_PARAMS] = [#(#p_names),*];
+
         #d_params
         #[derive(Debug, Clone, PartialEq)]
-        pub struct Params {
-            #(#p_docs pub #p_fields: f64,)*
+        pub struct Params<S = f64> {
+            #(#p_docs pub #p_fields: S,)*
+        }
+
+        impl<S: Copy> Params<S> {
+            /// The fields in the order of [`PARAM_NAMES`].
+            pub fn values(&self) -> [S; N_PARAMS] {
+                [#(self.#p_fields),*]
+            }
+
+            /// Field `k` (in the order of [`PARAM_NAMES`]) becomes `f(k, value)`: e.g. the
+            /// same numbers as dual numbers seeded along chosen directions.
+            pub fn map<T>(&self, mut f: impl FnMut(usize, S) -> T) -> Params<T> {
+                Params { #(#p_fields: f(#p_index, self.#p_fields),)* }
+            }
         }
 
         impl Default for Params {
@@ -1025,13 +1069,16 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
 
         #d_derived
         #[derive(Debug, Clone, PartialEq)]
-        struct Derived {
-            #(#derived_fields: f64,)*
+        struct Derived<S = f64> {
+            #(#derived_fields: S,)*
         }
 
-        impl Derived {
+        impl<S: Real<Bool = bool>> Derived<S>
+        where
+            f64: Scalar<S>,
+        {
             #[allow(clippy::let_and_return, clippy::redundant_field_names, unused_variables)]
-            fn new(p: &Params) -> Self {
+            fn new(p: &Params<S>) -> Self {
                 #derived_lets
                 Derived { #(#derived_fields: #derived_values,)* }
             }
@@ -1045,9 +1092,9 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
 
         #d_arm
         #[derive(Debug, Clone, PartialEq)]
-        pub struct Arm {
-            p: Params,
-            d: Derived,
+        pub struct Arm<S = f64> {
+            p: Params<S>,
+            d: Derived<S>,
         }
 
         #[allow(
@@ -1063,15 +1110,18 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
             unused_variables,
             unused_parens
         )]
-        impl Arm {
+        impl<S: Real<Bool = bool>> Arm<S>
+        where
+            f64: Scalar<S>,
+        {
             /// The equations with these numbers.
-            pub fn new(p: Params) -> Self {
+            pub fn new(p: Params<S>) -> Self {
                 let d = Derived::new(&p);
                 Arm { p, d }
             }
 
             /// The numbers the equations read.
-            pub fn params(&self) -> &Params {
+            pub fn params(&self) -> &Params<S> {
                 &self.p
             }
 

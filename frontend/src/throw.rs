@@ -3,10 +3,12 @@
 
 use std::path::Path;
 
-use model_spec::Model;
+use model_spec::{ArmSpec, Model};
 use rosenbrock::{Method, Rosenbrock};
 use runtime::model::generated::arm::Arm;
-use runtime::simulate::gradient::{simulate_with_gradient, GradientSteps, ThrowGradient};
+use runtime::simulate::gradient::{
+    simulate_with_gradient, spec_number, GradientSteps, SpecNumber, ThrowGradient,
+};
 use runtime::simulate::throw::{simulate, Detail, Throw};
 use runtime::study::analysis::{analyse, Analysis, ReleaseSummary};
 
@@ -78,13 +80,43 @@ pub fn throw_json(
     Ok(v)
 }
 
-/// The derivatives of `model`'s throw range with respect to every on and off time of its
-/// schedule (`throw --gradient`), with the derivatives in the step control.
+/// The spec numbers of `--wrt PATH` as directions of the equations' parameters
+/// ([`spec_number`]); every refusal at once, one per line.
+pub fn wrt_numbers(
+    path: &Path,
+    spec: &ArmSpec,
+    arm: &Arm,
+    wrt: &[String],
+) -> Result<Vec<SpecNumber>, Failure> {
+    let (ok, refused): (Vec<_>, Vec<_>) = wrt
+        .iter()
+        .map(|p| spec_number(spec, path, arm, p.trim()))
+        .partition(Result::is_ok);
+    let refused: Vec<String> = refused
+        .into_iter()
+        .filter_map(Result::err)
+        .map(|e| e.to_string())
+        .collect();
+    if !refused.is_empty() {
+        return Err(Failure::Input(refused.join("\n")));
+    }
+    let numbers: Vec<SpecNumber> = ok.into_iter().filter_map(Result::ok).collect();
+    for (k, n) in numbers.iter().enumerate() {
+        if numbers[..k].iter().any(|o| o.path == n.path) {
+            return Err(Failure::Input(format!("--wrt {}: given twice", n.path)));
+        }
+    }
+    Ok(numbers)
+}
+
+/// The throw's gradient: d range / d time for every on and off time of the schedule, and
+/// d range / d number for each of `wrt`.
 pub fn throw_gradient(
     path: &Path,
     model: &Model,
     arm: &Arm,
     solver: &Rosenbrock,
+    wrt: &[SpecNumber],
 ) -> Result<ThrowGradient, Failure> {
     simulate_with_gradient(
         model,
@@ -92,6 +124,7 @@ pub fn throw_gradient(
         &model.schedule,
         solver,
         GradientSteps::Controlled,
+        wrt,
     )
     .map_err(|e| {
         if e.is_input() {
@@ -106,8 +139,9 @@ pub fn throw_gradient(
 }
 
 /// The `--json` keys of a gradient: `"gradient"`, d range_m / d time (m/s) by the names of
-/// experiment files (`SE.on_s`, `SF[1].off_s`), `null` where the range is not
-/// differentiable; `"gradient_not_differentiable"`, why, for those;
+/// experiment files (`SE.on_s`, `SF[1].off_s`), and d range_m / d number (m per the
+/// number's unit) for each `--wrt PATH` by its path (`muscles.SE.mmax_nm`), `null` where
+/// the range is not differentiable; `"gradient_not_differentiable"`, why, for those;
 /// `"gradient_one_sided"`, the times whose derivative is to later times only (first
 /// onsets at t = 0); `"limit_margins"`,
 /// each Table M3 limit's smallest margin before release (`"margin"`, in its unit;
@@ -127,15 +161,29 @@ pub fn gradient_json(g: &ThrowGradient) -> serde_json::Value {
             one_sided.push(t.name.clone());
         }
     }
+    for n in &g.wrt {
+        values.insert(n.path.clone(), serde_json::json!(n.d_range));
+        if n.d_range.is_none() {
+            why.insert(
+                n.path.clone(),
+                serde_json::json!("the release moves to another sample within the tolerance"),
+            );
+        }
+    }
+    let keys: Vec<&str> = g
+        .times
+        .iter()
+        .map(|t| t.name.as_str())
+        .chain(g.wrt.iter().map(|n| n.path.as_str()))
+        .collect();
     let margins: Vec<serde_json::Value> = g
         .margins
         .iter()
         .map(|m| {
-            let gradient: serde_json::Map<String, serde_json::Value> = g
-                .times
+            let gradient: serde_json::Map<String, serde_json::Value> = keys
                 .iter()
                 .zip(&m.gradient)
-                .map(|(t, d)| (t.name.clone(), serde_json::json!(d)))
+                .map(|(k, d)| (k.to_string(), serde_json::json!(d)))
                 .collect();
             serde_json::json!({
                 "limit": m.limit.to_string(),

@@ -298,6 +298,14 @@ assign!(DivAssign, div_assign, /);
 /// inspected (a caller that needs finite derivatives checks `eps` itself). Lane
 /// accessors see `re`; [`Real::splat`], [`Real::from_fn`] and [`Real::set_lane`] give
 /// constants (zero derivatives).
+/// A parameter over dual numbers is a number of the dual state's type as it is.
+impl<const P: usize> crate::real::Scalar<Dual<P>> for Dual<P> {
+    #[inline(always)]
+    fn lift(self) -> Dual<P> {
+        self
+    }
+}
+
 impl<const P: usize> Real for Dual<P> {
     type Bool = bool;
     type PerLane<T> = [T; 1];

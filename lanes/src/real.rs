@@ -134,15 +134,41 @@ pub trait Real:
     fn select(m: Self::Bool, if_true: Self, if_false: Self) -> Self;
 }
 
-/// `f64 op R` for the four operators: stated as `where f64: Scalar<R>` by generic code
-/// that writes constants on the left (`1.0 - x`, `2.0 * x`).
+/// A number shared by every lane of `R` (an `f64`), or `R` itself: `S op R` for the four
+/// operators, and [`Scalar::lift`] to make an `R` of it. Stated as `where f64: Scalar<R>`
+/// by generic code that writes constants on the left (`1.0 - x`, `2.0 * x`), and as
+/// `where S: Scalar<R>, R: Over<S>` by the generated model code over its parameters'
+/// number type `S`: `f64` for a simulation, a dual number (`Dual<P>`, itself a `Scalar`
+/// of `Dual<P>`) for derivatives with respect to the parameters.
 pub trait Scalar<R>:
     Copy + Add<R, Output = R> + Sub<R, Output = R> + Mul<R, Output = R> + Div<R, Output = R>
 {
+    /// `self` as an `R` (every lane `self`).
+    fn lift(self) -> R;
 }
 
-impl<R> Scalar<R> for f64 where
-    f64: Add<R, Output = R> + Sub<R, Output = R> + Mul<R, Output = R> + Div<R, Output = R>
+impl<R: Real> Scalar<R> for f64
+where
+    f64: Add<R, Output = R> + Sub<R, Output = R> + Mul<R, Output = R> + Div<R, Output = R>,
+{
+    #[inline(always)]
+    fn lift(self) -> R {
+        R::splat(self)
+    }
+}
+
+/// `R op S` for the four operators, where `S` is a [`Scalar`] of `R`.
+pub trait Over<S>:
+    Sized
+    + Add<S, Output = Self>
+    + Sub<S, Output = Self>
+    + Mul<S, Output = Self>
+    + Div<S, Output = Self>
+{
+}
+
+impl<R, S> Over<S> for R where
+    R: Add<S, Output = R> + Sub<S, Output = R> + Mul<S, Output = R> + Div<S, Output = R>
 {
 }
 

@@ -16,7 +16,7 @@ use frontend::inputs::{
     apply_overrides, check_kept_samples, check_threads, compiled_arm, load, parse_method, solver,
 };
 use frontend::throw::{
-    gradient_json, simulate_throw, throw_gradient, throw_json, MAX_PER_INTERVAL,
+    gradient_json, simulate_throw, throw_gradient, throw_json, wrt_numbers, MAX_PER_INTERVAL,
 };
 use model_spec::{ArmSpec, Model};
 use numpy::ndarray::Array2;
@@ -145,7 +145,7 @@ impl Arm {
     /// One throw, as `throwsim throw --json` simulates it (with `--gradient` when
     /// `gradient`): the JSON text, the trajectory's arrays and the table of every
     /// analysis.
-    #[pyo3(signature = (muscles, sets, method, rtol, per_interval, gradient=false))]
+    #[pyo3(signature = (muscles, sets, method, rtol, per_interval, gradient=false, wrt=Vec::new()))]
     #[allow(clippy::too_many_arguments)]
     fn throw<'py>(
         &self,
@@ -156,6 +156,7 @@ impl Arm {
         rtol: f64,
         per_interval: u32,
         gradient: bool,
+        wrt: Vec<String>,
     ) -> PyResult<Bound<'py, PyDict>> {
         if !(1..=MAX_PER_INTERVAL).contains(&per_interval) {
             return Err(PyValueError::new_err(format!(
@@ -163,18 +164,19 @@ impl Arm {
             )));
         }
         // As `throwsim throw` checks them, in its order.
-        let (_, model) = changed(self, &muscles, &sets)?;
+        let (spec, model) = changed(self, &muscles, &sets)?;
         let method = parse_method(method).map_err(py_err)?;
         let solver = solver(method, rtol).map_err(py_err)?;
         let arm = compiled(&model)?;
         check_kept_samples(&model, per_interval, "--per-interval").map_err(py_err)?;
+        let wrt = wrt_numbers(&self.path, &spec, &arm, &wrt).map_err(py_err)?;
         let path = &self.path;
         let (th, an, json) = py
             .detach(|| {
                 let (th, an) = simulate_throw(path, &model, &arm, &solver, per_interval)?;
                 let mut json = throw_json(path, &model, &th, &an.at_release(), method, rtol)?;
-                if gradient {
-                    let g = throw_gradient(path, &model, &arm, &solver)?;
+                if gradient || !wrt.is_empty() {
+                    let g = throw_gradient(path, &model, &arm, &solver, &wrt)?;
                     if let (Some(o), Some(e)) =
                         (json.as_object_mut(), gradient_json(&g).as_object())
                     {

@@ -53,6 +53,10 @@ def test_the_default_throw_is_throwsim_throw_json(cli):
             {"muscles": {"SF": (0.004, 0.1)}, "rtol": 1e-6, "gradient": True},
             ["--muscle", "SF=0.004:0.1", "--rtol", "1e-6", "--gradient"],
         ),
+        (
+            {"rtol": 1e-6, "wrt": ["muscles.SE.mmax_nm", "muscles.EE.sexm_deg"]},
+            ["--rtol", "1e-6", "--wrt", "muscles.SE.mmax_nm", "--wrt", "muscles.EE.sexm_deg"],
+        ),
     ],
 )
 def test_arguments_are_the_commands(cli, kwargs, flags):

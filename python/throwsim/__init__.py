@@ -379,6 +379,7 @@ class Arm:
         rtol: float = THROW_RTOL,
         per_interval: int = PER_INTERVAL,
         gradient: bool = False,
+        wrt: Sequence[str] = (),
     ) -> Throw:
         """Simulate one throw, as ``throwsim throw`` does.
 
@@ -401,6 +402,10 @@ class Arm:
                 ``gradient_one_sided`` (times at 0, differentiated to later times),
                 ``limit_margins`` (each Table M3 limit's margin with its derivatives),
                 ``gradient_solves`` and ``gradient_work`` (docs/gradients.md).
+            wrt: also differentiate the range with respect to these spec numbers, as
+                ``--wrt``: ``["muscles.SE.mmax_nm", "muscles.EE.sexm_deg"]`` (implies
+                ``gradient``); their derivatives (m per the number's spec unit) join
+                ``gradient`` and each margin's, keyed by the path.
 
         Returns:
             a :class:`Throw`, ``to_dict()`` equal to ``throwsim throw --json`` with the
@@ -420,6 +425,7 @@ class Arm:
             float(rtol),
             int(per_interval),
             bool(gradient),
+            [str(p) for p in ([wrt] if isinstance(wrt, str) else wrt)],
         )
         obj = json.loads(d["json"])
         return Throw(obj, Trajectory(d, obj["joints"], obj["muscles"]))

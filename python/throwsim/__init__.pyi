@@ -143,6 +143,7 @@ class Arm:
         rtol: float = ...,
         per_interval: int = ...,
         gradient: bool = False,
+        wrt: Sequence[str] = (),
     ) -> Throw: ...
     def batch(
         self,

@@ -43,6 +43,7 @@ class Arm:
         rtol: float,
         per_interval: int,
         gradient: bool = False,
+        wrt: list[str] = [],
     ) -> dict[str, Any]:
         """Keys: json (the --json text, with --gradient's keys when gradient), time_s, joint_angle_rad, joint_velocity_rad_s,
         muscle_torque_nm, activation, ball_position_m, ball_velocity_m_s,

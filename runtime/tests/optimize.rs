@@ -482,6 +482,7 @@ fn the_gradient_search_climbs_to_a_kkt_point_on_the_limits() {
         &model.schedule,
         &p.solver,
         runtime::simulate::gradient::GradientSteps::Controlled,
+        &[],
     )
     .unwrap();
     let names = ["SE.on_s", "EE.on_s", "WF.on_s"];
@@ -650,5 +651,68 @@ fn cma_es_populations_fill_whole_lanes() {
             "--population 12: must be a multiple of the lane width, 8"
         ),
         other => panic!("{:?}", other.map(|o| o.best.range_m)),
+    }
+}
+
+// --- the envelope theorem (Chapter 5 as derivatives) -------------------------------------
+
+#[test]
+fn the_envelope_sensitivity_is_the_slope_of_the_re_optimised_range() {
+    use runtime::simulate::gradient::spec_number;
+    use runtime::study::optimize::envelope::optimum_sensitivity;
+    let vary: Vec<String> = ["SE.on_s", "EE.on_s", "WF.on_s"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    // The thesis optimum's agonist onsets re-optimised, the spec number at `x`.
+    let optimum = |path: &str, x: Option<f64>| {
+        let mut spec = bundled();
+        if let Some(x) = x {
+            model_spec::apply_override(&mut spec, &format!("{path}={x:?}")).unwrap();
+        }
+        let p = ArmProblem::new(spec, PathBuf::from("arm.ron"), &vary, solver(1e-8), 0.01).unwrap();
+        let r = optimize_arm(&p, &gradient_search(0), &mut quiet()).unwrap();
+        (p, r)
+    };
+    for path in ["muscles.SE.mmax_nm", "muscles.SE.sexm_deg"] {
+        let (p, r) = optimum(path, None);
+        let arm = runtime::model::generated::arm::Arm::from_model(&r.best_model).unwrap();
+        let n = spec_number(&r.best_spec, Path::new("arm.ron"), &arm, path).unwrap();
+        let s = optimum_sensitivity(
+            &r.best_model,
+            &arm,
+            &p.solver,
+            &vary,
+            std::slice::from_ref(&n),
+        )
+        .unwrap();
+        // Small steps: the re-optimised range is smooth only between the changes of its
+        // 1 ms release sample (at ±1 % it is not).
+        let h = 1e-4 * n.value;
+        let up = optimum(path, Some(n.value + h)).1.best.range_m;
+        let down = optimum(path, Some(n.value - h)).1.best.range_m;
+        let cd = (up - down) / (2.0 * h);
+        let (env, held) = (s.d_optimum[0], s.d_range_at_fixed_times[0]);
+        eprintln!(
+            "{path}: envelope {env:+.6}, re-optimised {cd:+.6}, times held {held:+.6}; on {:?}, residual {:.2e}",
+            s.active
+                .iter()
+                .map(|l| (l.limit.to_string(), l.multiplier))
+                .collect::<Vec<_>>(),
+            s.kkt_residual_m_per_s
+        );
+        assert!(
+            s.kkt_residual_m_per_s < 1e-3 * s.range_gradient_m_per_s,
+            "not a KKT point"
+        );
+        assert!(
+            (env - cd).abs() < 2e-3 * cd.abs(),
+            "{path}: envelope {env}, re-optimised {cd}"
+        );
+        // The limits' multipliers matter: with the times held the slope is another.
+        assert!(
+            (held - cd).abs() > 0.05 * cd.abs(),
+            "{path}: times held {held}, re-optimised {cd}"
+        );
     }
 }

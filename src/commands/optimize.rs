@@ -6,11 +6,13 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use model_spec::Model;
+use runtime::simulate::gradient::SpecNumber;
 use runtime::simulate::throw::Throw;
 use runtime::study::batch::best_of_batch;
 use runtime::study::optimize::arm::{
     optimize_arm, ArmOptimum, ArmOptions, ArmProblem, Search, SearchStop,
 };
+use runtime::study::optimize::envelope::{optimum_sensitivity, OptimumSensitivity};
 use runtime::study::optimize::nelder_mead::{Constraints, OptimizeError, Progress};
 
 use crate::args::{self, ModelArgs};
@@ -84,6 +86,12 @@ pub struct OptimizeArgs {
     /// Print one JSON object instead of the summary.
     #[arg(long)]
     pub json: bool,
+    /// Also give how the optimum's range moves with the spec number at PATH when the
+    /// varied times are re-optimised (`muscles.SE.mmax_nm`; repeatable): the envelope
+    /// theorem at the optimum, from one differentiated throw there (docs/gradients.md,
+    /// "Chapter 5 as derivatives"). Numbers as `throw --wrt` takes them.
+    #[arg(long, value_name = "PATH")]
+    pub wrt: Vec<String>,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -166,7 +174,9 @@ pub fn optimize(a: &OptimizeArgs) -> Result<(), Failure> {
     let start_model = problem
         .model_at(&problem.start())
         .map_err(|e| Failure::Input(e.to_string()))?;
-    args::compiled_arm(&start_model)?;
+    let start_arm = args::compiled_arm(&start_model)?;
+    // Refuse an unusable --wrt before the search, not after it.
+    frontend::throw::wrt_numbers(&spec_path, &problem.base, &start_arm, &a.wrt)?;
     args::check_kept_samples(&start_model, a.limit_samples, "--limit-samples")?;
 
     let opts = ArmOptions {
@@ -231,18 +241,132 @@ pub fn optimize(a: &OptimizeArgs) -> Result<(), Failure> {
         std::fs::write(f, model_spec::to_ron(&r.best_spec))
             .map_err(|e| Failure::Input(format!("--save-spec {}: {e}", f.display())))?;
     }
+    let sensitivity = if a.wrt.is_empty() {
+        None
+    } else {
+        let arm = args::compiled_arm(&r.best_model)?;
+        let wrt = frontend::throw::wrt_numbers(&spec_path, &r.best_spec, &arm, &a.wrt)?;
+        let names: Vec<String> = problem.params.iter().map(|q| q.name.clone()).collect();
+        let s = optimum_sensitivity(&r.best_model, &arm, &problem.solver, &names, &wrt).map_err(
+            |e| Failure::Internal(format!("the optimum's differentiated throw failed: {e}")),
+        )?;
+        Some((wrt, s))
+    };
     if a.json {
-        println!(
-            "{}",
-            json(&problem, &r, &origin, method, a, elapsed, threads)?
-        );
+        let mut v = json(&problem, &r, &origin, method, a, elapsed, threads)?;
+        if let (Some((wrt, s)), Some(o)) = (&sensitivity, v.as_object_mut()) {
+            o.extend(sensitivity_json(wrt, s));
+        }
+        println!("{v}");
     } else {
         print!(
             "{}",
             summary(&problem, &r, &origin, method, a, elapsed, threads)
         );
+        if let Some((wrt, s)) = &sensitivity {
+            print!("{}", sensitivity_text(wrt, s));
+        }
     }
     Ok(())
+}
+
+/// `--wrt`'s keys: `"sensitivity"`, dL*/dp of the re-optimised range per spec number (m
+/// per the number's unit) by its path; `"sensitivity_at_fixed_times"`, ∂L/∂p with the
+/// times held; `"sensitivity_active_limits"`, the limits the optimum sits on with their
+/// multipliers (m per the limit's unit); `"sensitivity_kkt_residual_m_per_s"` and
+/// `"range_gradient_m_per_s"`, how nearly the optimum is a KKT point.
+fn sensitivity_json(
+    wrt: &[SpecNumber],
+    s: &OptimumSensitivity,
+) -> serde_json::Map<String, serde_json::Value> {
+    let by_path = |v: &[f64]| -> serde_json::Map<String, serde_json::Value> {
+        wrt.iter()
+            .zip(v)
+            .map(|(n, d)| (n.path.clone(), serde_json::json!(d)))
+            .collect()
+    };
+    let mut o = serde_json::Map::new();
+    o.insert("sensitivity".into(), by_path(&s.d_optimum).into());
+    o.insert(
+        "sensitivity_at_fixed_times".into(),
+        by_path(&s.d_range_at_fixed_times).into(),
+    );
+    o.insert(
+        "sensitivity_active_limits".into(),
+        s.active
+            .iter()
+            .map(|l| {
+                serde_json::json!({
+                    "limit": l.limit.to_string(),
+                    "unit": l.limit.unit(),
+                    "margin": l.margin,
+                    "multiplier": l.multiplier,
+                })
+            })
+            .collect::<Vec<_>>()
+            .into(),
+    );
+    o.insert(
+        "sensitivity_kkt_residual_m_per_s".into(),
+        serde_json::json!(s.kkt_residual_m_per_s),
+    );
+    o.insert(
+        "range_gradient_m_per_s".into(),
+        serde_json::json!(s.range_gradient_m_per_s),
+    );
+    o
+}
+
+/// `--wrt`'s table: per spec number, the re-optimised range's change and the change with
+/// the times held, per unit and per 1 % of the number.
+fn sensitivity_text(wrt: &[SpecNumber], s: &OptimumSensitivity) -> String {
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "  sensitivity of the optimum (envelope theorem; m per unit, and per +1 % of the number)"
+    );
+    let _ = writeln!(
+        t,
+        "              {:<28} {:>9}  {:>12} {:>10}  {:>12}",
+        "spec number", "value", "re-optimised", "per 1 %", "times held"
+    );
+    for (k, n) in wrt.iter().enumerate() {
+        let _ = writeln!(
+            t,
+            "              {:<28} {:>9.4}  {:>+12.6} {:>+10.5}  {:>+12.6}",
+            n.path,
+            n.value,
+            s.d_optimum[k],
+            s.d_optimum[k] * 0.01 * n.value,
+            s.d_range_at_fixed_times[k]
+        );
+    }
+    let active: Vec<String> = s
+        .active
+        .iter()
+        .map(|l| format!("{} (λ {:.4} m/{})", l.limit, l.multiplier, l.limit.unit()))
+        .collect();
+    let _ = writeln!(
+        t,
+        "              on the limits: {}",
+        if active.is_empty() {
+            "none".to_string()
+        } else {
+            active.join(", ")
+        }
+    );
+    let _ = writeln!(
+        t,
+        "              KKT residual {:.3} m/s against a range gradient of {:.3} m/s{}",
+        s.kkt_residual_m_per_s,
+        s.range_gradient_m_per_s,
+        if s.kkt_residual_m_per_s > 0.01 * s.range_gradient_m_per_s.max(1.0) {
+            ": not an optimum's, so not the envelope's sensitivity (try --search gradient)"
+        } else {
+            ""
+        }
+    );
+    t
 }
 
 fn start_throw(r: &ArmOptimum) -> Option<&(Model, Throw)> {
@@ -433,7 +557,7 @@ fn json(
     a: &OptimizeArgs,
     elapsed: f64,
     threads: usize,
-) -> Result<String, Failure> {
+) -> Result<serde_json::Value, Failure> {
     let to = |v: &Throw| serde_json::to_value(v).map_err(|e| Failure::Internal(e.to_string()));
     let sched = |m: &Model| -> Vec<String> {
         m.muscles
@@ -500,7 +624,7 @@ fn json(
         "cost": r.cost,
         "throw_equivalents": r.cost.map_or(r.evaluations as f64, |c| c.throw_equivalents()),
     });
-    Ok(v.to_string())
+    Ok(v)
 }
 
 #[cfg(test)]

@@ -4,8 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use frontend::throw::{
-    gradient_json, schedule_text, simulate_throw, throw_gradient, throw_json, DEFAULT_PER_INTERVAL,
-    MAX_PER_INTERVAL,
+    gradient_json, schedule_text, simulate_throw, throw_gradient, throw_json, wrt_numbers,
+    DEFAULT_PER_INTERVAL, MAX_PER_INTERVAL,
 };
 use model_spec::Model;
 use rosenbrock::Method;
@@ -47,11 +47,18 @@ pub struct ThrowArgs {
     /// --json object, keyed as in experiment files (`SE.on_s`, `SF.off_s`).
     #[arg(long)]
     pub gradient: bool,
+    /// Also differentiate the range with respect to the spec number at PATH (as --set
+    /// names it: `muscles.SE.mmax_nm`, `muscles.EE.sexm_deg`), in its spec unit; implies
+    /// --gradient. Repeatable. Numbers that enter the equations of motion alone: the
+    /// muscles' (but their torque limits and crossings), the muscle constants, segment
+    /// masses and inertias, joint viscosities.
+    #[arg(long, value_name = "PATH")]
+    pub wrt: Vec<String>,
 }
 
 pub fn throw(a: &ThrowArgs) -> Result<(), Failure> {
     refuse_dash(a.out.as_deref(), "a folder of files")?;
-    let (path, _, model) = model_from_args(&a.model)?;
+    let (path, spec, model) = model_from_args(&a.model)?;
     let method = parse_method(&a.model.method)?;
     let solver = solver(method, a.model.rtol())?;
     let arm = compiled_arm(&model)?;
@@ -62,11 +69,12 @@ pub fn throw(a: &ThrowArgs) -> Result<(), Failure> {
             .map_err(|e| Failure::Input(format!("--out {}: {e}", dir.display())))?;
     }
     check_throw_args(a)?;
+    let wrt = wrt_numbers(&path, &spec, &arm, &a.wrt)?;
     let (th, an) = simulate_throw(&path, &model, &arm, &solver, a.per_interval)?;
     let at = an.at_release();
     let mut json = throw_json(&path, &model, &th, &at, method, a.model.rtol())?;
-    let gradient = if a.gradient {
-        Some(throw_gradient(&path, &model, &arm, &solver)?)
+    let gradient = if a.gradient || !wrt.is_empty() {
+        Some(throw_gradient(&path, &model, &arm, &solver, &wrt)?)
     } else {
         None
     };
@@ -127,20 +135,34 @@ fn gradient_text(g: &runtime::simulate::gradient::ThrowGradient) -> String {
         };
         let _ = writeln!(s, "              {:<12} {:>7.3}  {d}", t.name, t.value_s);
     }
+    if !g.wrt.is_empty() {
+        let _ = writeln!(
+            s,
+            "  gradient    spec number                     value  d range/d number (m per unit)"
+        );
+        for n in &g.wrt {
+            let d = match n.d_range {
+                Some(d) => format!("{d:>+12.6}"),
+                None => "           -  (the release moves to another sample)".into(),
+            };
+            let _ = writeln!(s, "              {:<28} {:>9.4}  {d}", n.path, n.value);
+        }
+    }
     let _ = writeln!(
         s,
         "  margins     limit                      margin   at (s)  largest d/d time"
     );
     for m in &g.margins {
         // The time the margin is most sensitive to.
-        let (k, d) = m
-            .gradient
-            .iter()
-            .enumerate()
-            .fold(
-                (0, 0.0f64),
-                |b, (k, &d)| if d.abs() > b.1.abs() { (k, d) } else { b },
-            );
+        let (k, d) =
+            m.gradient
+                .iter()
+                .take(g.times.len())
+                .enumerate()
+                .fold(
+                    (0, 0.0f64),
+                    |b, (k, &d)| if d.abs() > b.1.abs() { (k, d) } else { b },
+                );
         let _ = writeln!(
             s,
             "              {:<24} {:>+9.4} {:<4} {:>6.3}  {} {:+.3} {}/s",

@@ -2,7 +2,7 @@
 // Do not edit: change the spec (model-spec/arm.ron, or THROWSIM_SPEC) and rebuild.
 // Structure: segments=[upper_arm,forearm,hand] muscles=[SE@upper_arm:agonist,SF@upper_arm:antagonist,EE@forearm:agonist,EF@forearm:antagonist,WF@hand:agonist,WE@hand:antagonist] torque_angle=JointFlexion sec_stretch=MuscleAction pec=Literal sec_factor=product clamp_sec=true
 
-use ::lanes::{Real, Scalar};
+use ::lanes::{Over, Real, Scalar};
 /// Number of joints (and segments).
 pub const N_JOINTS: usize = 3;
 /// Number of muscles.
@@ -133,195 +133,495 @@ pub const JAC_VELOCITY_SHOULDER_BY_CC_WE: usize = VELOCITY_SHOULDER + CC_WE * DI
 pub const JAC_VELOCITY_ELBOW_BY_CC_WE: usize = VELOCITY_ELBOW + CC_WE * DIM;
 pub const JAC_VELOCITY_WRIST_BY_CC_WE: usize = VELOCITY_WRIST + CC_WE * DIM;
 pub const JAC_CC_WE_BY_CC_WE: usize = CC_WE + CC_WE * DIM;
-/// Every number the equations read, in SI units. `Default` is the spec's values.
+/// Number of fields of [`Params`].
+pub const N_PARAMS: usize = 93;
+/// The fields of [`Params`], in order (the index of [`Params::map`]).
+pub const PARAM_NAMES: [&str; N_PARAMS] = [
+    "gravity_m_s2",
+    "upper_arm_mass_kg",
+    "upper_arm_length_m",
+    "upper_arm_cm_from_proximal_m",
+    "upper_arm_inertia_about_cm_kg_m2",
+    "shoulder_viscosity_nm_s_per_rad",
+    "shoulder_muscle_zero_rad",
+    "shoulder_flexion_sign",
+    "forearm_mass_kg",
+    "forearm_length_m",
+    "forearm_cm_from_proximal_m",
+    "forearm_inertia_about_cm_kg_m2",
+    "elbow_viscosity_nm_s_per_rad",
+    "elbow_muscle_zero_rad",
+    "elbow_flexion_sign",
+    "hand_mass_kg",
+    "hand_length_m",
+    "hand_cm_from_proximal_m",
+    "hand_inertia_about_cm_kg_m2",
+    "wrist_viscosity_nm_s_per_rad",
+    "wrist_muscle_zero_rad",
+    "wrist_flexion_sign",
+    "mver",
+    "mvshl",
+    "mvml",
+    "lengthening_pole_fraction",
+    "isometric_torque_floor_fraction",
+    "se_sesh",
+    "se_sexm_rad",
+    "se_mmax_nm",
+    "se_pesh",
+    "se_pesl_nm_per_rad",
+    "se_pexm_rad",
+    "se_mxoo_rad",
+    "se_mxsh_rad",
+    "se_mxsl_per_rad",
+    "se_mvsh",
+    "se_mvvm_rad_s",
+    "sf_sesh",
+    "sf_sexm_rad",
+    "sf_mmax_nm",
+    "sf_pesh",
+    "sf_pesl_nm_per_rad",
+    "sf_pexm_rad",
+    "sf_mxoo_rad",
+    "sf_mxsh_rad",
+    "sf_mxsl_per_rad",
+    "sf_mvsh",
+    "sf_mvvm_rad_s",
+    "ee_sesh",
+    "ee_sexm_rad",
+    "ee_mmax_nm",
+    "ee_pesh",
+    "ee_pesl_nm_per_rad",
+    "ee_pexm_rad",
+    "ee_mxoo_rad",
+    "ee_mxsh_rad",
+    "ee_mxsl_per_rad",
+    "ee_mvsh",
+    "ee_mvvm_rad_s",
+    "ef_sesh",
+    "ef_sexm_rad",
+    "ef_mmax_nm",
+    "ef_pesh",
+    "ef_pesl_nm_per_rad",
+    "ef_pexm_rad",
+    "ef_mxoo_rad",
+    "ef_mxsh_rad",
+    "ef_mxsl_per_rad",
+    "ef_mvsh",
+    "ef_mvvm_rad_s",
+    "wf_sesh",
+    "wf_sexm_rad",
+    "wf_mmax_nm",
+    "wf_pesh",
+    "wf_pesl_nm_per_rad",
+    "wf_pexm_rad",
+    "wf_mxoo_rad",
+    "wf_mxsh_rad",
+    "wf_mxsl_per_rad",
+    "wf_mvsh",
+    "wf_mvvm_rad_s",
+    "we_sesh",
+    "we_sexm_rad",
+    "we_mmax_nm",
+    "we_pesh",
+    "we_pesl_nm_per_rad",
+    "we_pexm_rad",
+    "we_mxoo_rad",
+    "we_mxsh_rad",
+    "we_mxsl_per_rad",
+    "we_mvsh",
+    "we_mvvm_rad_s",
+];
+/// Every number the equations read, in SI units, of type `S`: `f64`, or a `lanes::Dual` that carries derivatives with respect to some of them. `Default` is the spec's values.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Params {
+pub struct Params<S = f64> {
     /// Gravitational acceleration (m/s²).
-    pub gravity_m_s2: f64,
+    pub gravity_m_s2: S,
     /// upper_arm mass (kg).
-    pub upper_arm_mass_kg: f64,
+    pub upper_arm_mass_kg: S,
     /// upper_arm length (m).
-    pub upper_arm_length_m: f64,
+    pub upper_arm_length_m: S,
     /// upper_arm centre of mass from its proximal joint (m).
-    pub upper_arm_cm_from_proximal_m: f64,
+    pub upper_arm_cm_from_proximal_m: S,
     /// upper_arm moment of inertia about its centre of mass (kg·m²).
-    pub upper_arm_inertia_about_cm_kg_m2: f64,
+    pub upper_arm_inertia_about_cm_kg_m2: S,
     /// shoulder viscosity (N·m·s/rad).
-    pub shoulder_viscosity_nm_s_per_rad: f64,
+    pub shoulder_viscosity_nm_s_per_rad: S,
     /// shoulder muscles' angle zero, joint coordinates (rad).
-    pub shoulder_muscle_zero_rad: f64,
+    pub shoulder_muscle_zero_rad: S,
     /// shoulder flexion sign (±1).
-    pub shoulder_flexion_sign: f64,
+    pub shoulder_flexion_sign: S,
     /// forearm mass (kg).
-    pub forearm_mass_kg: f64,
+    pub forearm_mass_kg: S,
     /// forearm length (m).
-    pub forearm_length_m: f64,
+    pub forearm_length_m: S,
     /// forearm centre of mass from its proximal joint (m).
-    pub forearm_cm_from_proximal_m: f64,
+    pub forearm_cm_from_proximal_m: S,
     /// forearm moment of inertia about its centre of mass (kg·m²).
-    pub forearm_inertia_about_cm_kg_m2: f64,
+    pub forearm_inertia_about_cm_kg_m2: S,
     /// elbow viscosity (N·m·s/rad).
-    pub elbow_viscosity_nm_s_per_rad: f64,
+    pub elbow_viscosity_nm_s_per_rad: S,
     /// elbow muscles' angle zero, joint coordinates (rad).
-    pub elbow_muscle_zero_rad: f64,
+    pub elbow_muscle_zero_rad: S,
     /// elbow flexion sign (±1).
-    pub elbow_flexion_sign: f64,
+    pub elbow_flexion_sign: S,
     /// hand mass (kg).
-    pub hand_mass_kg: f64,
+    pub hand_mass_kg: S,
     /// hand length (m).
-    pub hand_length_m: f64,
+    pub hand_length_m: S,
     /// hand centre of mass from its proximal joint (m).
-    pub hand_cm_from_proximal_m: f64,
+    pub hand_cm_from_proximal_m: S,
     /// hand moment of inertia about its centre of mass (kg·m²).
-    pub hand_inertia_about_cm_kg_m2: f64,
+    pub hand_inertia_about_cm_kg_m2: S,
     /// wrist viscosity (N·m·s/rad).
-    pub wrist_viscosity_nm_s_per_rad: f64,
+    pub wrist_viscosity_nm_s_per_rad: S,
     /// wrist muscles' angle zero, joint coordinates (rad).
-    pub wrist_muscle_zero_rad: f64,
+    pub wrist_muscle_zero_rad: S,
     /// wrist flexion sign (±1).
-    pub wrist_flexion_sign: f64,
+    pub wrist_flexion_sign: S,
     /// MVER (Table M2 constant).
-    pub mver: f64,
+    pub mver: S,
     /// MVSHL (Table M2 constant).
-    pub mvshl: f64,
+    pub mvshl: S,
     /// MVML (Table M2 constant).
-    pub mvml: f64,
+    pub mvml: S,
     /// Eq. 4 is continued linearly past this fraction of the way to its pole.
-    pub lengthening_pole_fraction: f64,
+    pub lengthening_pole_fraction: S,
     /// MH is floored at this fraction of MMAX.
-    pub isometric_torque_floor_fraction: f64,
+    pub isometric_torque_floor_fraction: S,
     /// SE SESH, SEC shape.
-    pub se_sesh: f64,
+    pub se_sesh: S,
     /// SE SEXM, SEC stretch at MMAX (rad).
-    pub se_sexm_rad: f64,
+    pub se_sexm_rad: S,
     /// SE MMAX, maximal isometric torque (N·m).
-    pub se_mmax_nm: f64,
+    pub se_mmax_nm: S,
     /// SE PESH, PEC shape.
-    pub se_pesh: f64,
+    pub se_pesh: S,
     /// SE PESL, PEC linear stiffness (N·m/rad).
-    pub se_pesl_nm_per_rad: f64,
+    pub se_pesl_nm_per_rad: S,
     /// SE PEXM, PEC stretch at MMAX/3 (rad).
-    pub se_pexm_rad: f64,
+    pub se_pexm_rad: S,
     /// SE MXOO, CC angle of maximal torque (rad).
-    pub se_mxoo_rad: f64,
+    pub se_mxoo_rad: S,
     /// SE MXSH, torque-angle width (rad).
-    pub se_mxsh_rad: f64,
+    pub se_mxsh_rad: S,
     /// SE MXSL, torque-angle slope (1/rad).
-    pub se_mxsl_per_rad: f64,
+    pub se_mxsl_per_rad: S,
     /// SE MVSH, torque-velocity curvature.
-    pub se_mvsh: f64,
+    pub se_mvsh: S,
     /// SE MVVM, maximal shortening velocity (rad/s).
-    pub se_mvvm_rad_s: f64,
+    pub se_mvvm_rad_s: S,
     /// SF SESH, SEC shape.
-    pub sf_sesh: f64,
+    pub sf_sesh: S,
     /// SF SEXM, SEC stretch at MMAX (rad).
-    pub sf_sexm_rad: f64,
+    pub sf_sexm_rad: S,
     /// SF MMAX, maximal isometric torque (N·m).
-    pub sf_mmax_nm: f64,
+    pub sf_mmax_nm: S,
     /// SF PESH, PEC shape.
-    pub sf_pesh: f64,
+    pub sf_pesh: S,
     /// SF PESL, PEC linear stiffness (N·m/rad).
-    pub sf_pesl_nm_per_rad: f64,
+    pub sf_pesl_nm_per_rad: S,
     /// SF PEXM, PEC stretch at MMAX/3 (rad).
-    pub sf_pexm_rad: f64,
+    pub sf_pexm_rad: S,
     /// SF MXOO, CC angle of maximal torque (rad).
-    pub sf_mxoo_rad: f64,
+    pub sf_mxoo_rad: S,
     /// SF MXSH, torque-angle width (rad).
-    pub sf_mxsh_rad: f64,
+    pub sf_mxsh_rad: S,
     /// SF MXSL, torque-angle slope (1/rad).
-    pub sf_mxsl_per_rad: f64,
+    pub sf_mxsl_per_rad: S,
     /// SF MVSH, torque-velocity curvature.
-    pub sf_mvsh: f64,
+    pub sf_mvsh: S,
     /// SF MVVM, maximal shortening velocity (rad/s).
-    pub sf_mvvm_rad_s: f64,
+    pub sf_mvvm_rad_s: S,
     /// EE SESH, SEC shape.
-    pub ee_sesh: f64,
+    pub ee_sesh: S,
     /// EE SEXM, SEC stretch at MMAX (rad).
-    pub ee_sexm_rad: f64,
+    pub ee_sexm_rad: S,
     /// EE MMAX, maximal isometric torque (N·m).
-    pub ee_mmax_nm: f64,
+    pub ee_mmax_nm: S,
     /// EE PESH, PEC shape.
-    pub ee_pesh: f64,
+    pub ee_pesh: S,
     /// EE PESL, PEC linear stiffness (N·m/rad).
-    pub ee_pesl_nm_per_rad: f64,
+    pub ee_pesl_nm_per_rad: S,
     /// EE PEXM, PEC stretch at MMAX/3 (rad).
-    pub ee_pexm_rad: f64,
+    pub ee_pexm_rad: S,
     /// EE MXOO, CC angle of maximal torque (rad).
-    pub ee_mxoo_rad: f64,
+    pub ee_mxoo_rad: S,
     /// EE MXSH, torque-angle width (rad).
-    pub ee_mxsh_rad: f64,
+    pub ee_mxsh_rad: S,
     /// EE MXSL, torque-angle slope (1/rad).
-    pub ee_mxsl_per_rad: f64,
+    pub ee_mxsl_per_rad: S,
     /// EE MVSH, torque-velocity curvature.
-    pub ee_mvsh: f64,
+    pub ee_mvsh: S,
     /// EE MVVM, maximal shortening velocity (rad/s).
-    pub ee_mvvm_rad_s: f64,
+    pub ee_mvvm_rad_s: S,
     /// EF SESH, SEC shape.
-    pub ef_sesh: f64,
+    pub ef_sesh: S,
     /// EF SEXM, SEC stretch at MMAX (rad).
-    pub ef_sexm_rad: f64,
+    pub ef_sexm_rad: S,
     /// EF MMAX, maximal isometric torque (N·m).
-    pub ef_mmax_nm: f64,
+    pub ef_mmax_nm: S,
     /// EF PESH, PEC shape.
-    pub ef_pesh: f64,
+    pub ef_pesh: S,
     /// EF PESL, PEC linear stiffness (N·m/rad).
-    pub ef_pesl_nm_per_rad: f64,
+    pub ef_pesl_nm_per_rad: S,
     /// EF PEXM, PEC stretch at MMAX/3 (rad).
-    pub ef_pexm_rad: f64,
+    pub ef_pexm_rad: S,
     /// EF MXOO, CC angle of maximal torque (rad).
-    pub ef_mxoo_rad: f64,
+    pub ef_mxoo_rad: S,
     /// EF MXSH, torque-angle width (rad).
-    pub ef_mxsh_rad: f64,
+    pub ef_mxsh_rad: S,
     /// EF MXSL, torque-angle slope (1/rad).
-    pub ef_mxsl_per_rad: f64,
+    pub ef_mxsl_per_rad: S,
     /// EF MVSH, torque-velocity curvature.
-    pub ef_mvsh: f64,
+    pub ef_mvsh: S,
     /// EF MVVM, maximal shortening velocity (rad/s).
-    pub ef_mvvm_rad_s: f64,
+    pub ef_mvvm_rad_s: S,
     /// WF SESH, SEC shape.
-    pub wf_sesh: f64,
+    pub wf_sesh: S,
     /// WF SEXM, SEC stretch at MMAX (rad).
-    pub wf_sexm_rad: f64,
+    pub wf_sexm_rad: S,
     /// WF MMAX, maximal isometric torque (N·m).
-    pub wf_mmax_nm: f64,
+    pub wf_mmax_nm: S,
     /// WF PESH, PEC shape.
-    pub wf_pesh: f64,
+    pub wf_pesh: S,
     /// WF PESL, PEC linear stiffness (N·m/rad).
-    pub wf_pesl_nm_per_rad: f64,
+    pub wf_pesl_nm_per_rad: S,
     /// WF PEXM, PEC stretch at MMAX/3 (rad).
-    pub wf_pexm_rad: f64,
+    pub wf_pexm_rad: S,
     /// WF MXOO, CC angle of maximal torque (rad).
-    pub wf_mxoo_rad: f64,
+    pub wf_mxoo_rad: S,
     /// WF MXSH, torque-angle width (rad).
-    pub wf_mxsh_rad: f64,
+    pub wf_mxsh_rad: S,
     /// WF MXSL, torque-angle slope (1/rad).
-    pub wf_mxsl_per_rad: f64,
+    pub wf_mxsl_per_rad: S,
     /// WF MVSH, torque-velocity curvature.
-    pub wf_mvsh: f64,
+    pub wf_mvsh: S,
     /// WF MVVM, maximal shortening velocity (rad/s).
-    pub wf_mvvm_rad_s: f64,
+    pub wf_mvvm_rad_s: S,
     /// WE SESH, SEC shape.
-    pub we_sesh: f64,
+    pub we_sesh: S,
     /// WE SEXM, SEC stretch at MMAX (rad).
-    pub we_sexm_rad: f64,
+    pub we_sexm_rad: S,
     /// WE MMAX, maximal isometric torque (N·m).
-    pub we_mmax_nm: f64,
+    pub we_mmax_nm: S,
     /// WE PESH, PEC shape.
-    pub we_pesh: f64,
+    pub we_pesh: S,
     /// WE PESL, PEC linear stiffness (N·m/rad).
-    pub we_pesl_nm_per_rad: f64,
+    pub we_pesl_nm_per_rad: S,
     /// WE PEXM, PEC stretch at MMAX/3 (rad).
-    pub we_pexm_rad: f64,
+    pub we_pexm_rad: S,
     /// WE MXOO, CC angle of maximal torque (rad).
-    pub we_mxoo_rad: f64,
+    pub we_mxoo_rad: S,
     /// WE MXSH, torque-angle width (rad).
-    pub we_mxsh_rad: f64,
+    pub we_mxsh_rad: S,
     /// WE MXSL, torque-angle slope (1/rad).
-    pub we_mxsl_per_rad: f64,
+    pub we_mxsl_per_rad: S,
     /// WE MVSH, torque-velocity curvature.
-    pub we_mvsh: f64,
+    pub we_mvsh: S,
     /// WE MVVM, maximal shortening velocity (rad/s).
-    pub we_mvvm_rad_s: f64,
+    pub we_mvvm_rad_s: S,
+}
+impl<S: Copy> Params<S> {
+    /// The fields in the order of [`PARAM_NAMES`].
+    pub fn values(&self) -> [S; N_PARAMS] {
+        [
+            self.gravity_m_s2,
+            self.upper_arm_mass_kg,
+            self.upper_arm_length_m,
+            self.upper_arm_cm_from_proximal_m,
+            self.upper_arm_inertia_about_cm_kg_m2,
+            self.shoulder_viscosity_nm_s_per_rad,
+            self.shoulder_muscle_zero_rad,
+            self.shoulder_flexion_sign,
+            self.forearm_mass_kg,
+            self.forearm_length_m,
+            self.forearm_cm_from_proximal_m,
+            self.forearm_inertia_about_cm_kg_m2,
+            self.elbow_viscosity_nm_s_per_rad,
+            self.elbow_muscle_zero_rad,
+            self.elbow_flexion_sign,
+            self.hand_mass_kg,
+            self.hand_length_m,
+            self.hand_cm_from_proximal_m,
+            self.hand_inertia_about_cm_kg_m2,
+            self.wrist_viscosity_nm_s_per_rad,
+            self.wrist_muscle_zero_rad,
+            self.wrist_flexion_sign,
+            self.mver,
+            self.mvshl,
+            self.mvml,
+            self.lengthening_pole_fraction,
+            self.isometric_torque_floor_fraction,
+            self.se_sesh,
+            self.se_sexm_rad,
+            self.se_mmax_nm,
+            self.se_pesh,
+            self.se_pesl_nm_per_rad,
+            self.se_pexm_rad,
+            self.se_mxoo_rad,
+            self.se_mxsh_rad,
+            self.se_mxsl_per_rad,
+            self.se_mvsh,
+            self.se_mvvm_rad_s,
+            self.sf_sesh,
+            self.sf_sexm_rad,
+            self.sf_mmax_nm,
+            self.sf_pesh,
+            self.sf_pesl_nm_per_rad,
+            self.sf_pexm_rad,
+            self.sf_mxoo_rad,
+            self.sf_mxsh_rad,
+            self.sf_mxsl_per_rad,
+            self.sf_mvsh,
+            self.sf_mvvm_rad_s,
+            self.ee_sesh,
+            self.ee_sexm_rad,
+            self.ee_mmax_nm,
+            self.ee_pesh,
+            self.ee_pesl_nm_per_rad,
+            self.ee_pexm_rad,
+            self.ee_mxoo_rad,
+            self.ee_mxsh_rad,
+            self.ee_mxsl_per_rad,
+            self.ee_mvsh,
+            self.ee_mvvm_rad_s,
+            self.ef_sesh,
+            self.ef_sexm_rad,
+            self.ef_mmax_nm,
+            self.ef_pesh,
+            self.ef_pesl_nm_per_rad,
+            self.ef_pexm_rad,
+            self.ef_mxoo_rad,
+            self.ef_mxsh_rad,
+            self.ef_mxsl_per_rad,
+            self.ef_mvsh,
+            self.ef_mvvm_rad_s,
+            self.wf_sesh,
+            self.wf_sexm_rad,
+            self.wf_mmax_nm,
+            self.wf_pesh,
+            self.wf_pesl_nm_per_rad,
+            self.wf_pexm_rad,
+            self.wf_mxoo_rad,
+            self.wf_mxsh_rad,
+            self.wf_mxsl_per_rad,
+            self.wf_mvsh,
+            self.wf_mvvm_rad_s,
+            self.we_sesh,
+            self.we_sexm_rad,
+            self.we_mmax_nm,
+            self.we_pesh,
+            self.we_pesl_nm_per_rad,
+            self.we_pexm_rad,
+            self.we_mxoo_rad,
+            self.we_mxsh_rad,
+            self.we_mxsl_per_rad,
+            self.we_mvsh,
+            self.we_mvvm_rad_s,
+        ]
+    }
+    /// Field `k` (in the order of [`PARAM_NAMES`]) becomes `f(k, value)`: e.g. the
+    /// same numbers as dual numbers seeded along chosen directions.
+    pub fn map<T>(&self, mut f: impl FnMut(usize, S) -> T) -> Params<T> {
+        Params {
+            gravity_m_s2: f(0, self.gravity_m_s2),
+            upper_arm_mass_kg: f(1, self.upper_arm_mass_kg),
+            upper_arm_length_m: f(2, self.upper_arm_length_m),
+            upper_arm_cm_from_proximal_m: f(3, self.upper_arm_cm_from_proximal_m),
+            upper_arm_inertia_about_cm_kg_m2: f(
+                4,
+                self.upper_arm_inertia_about_cm_kg_m2,
+            ),
+            shoulder_viscosity_nm_s_per_rad: f(5, self.shoulder_viscosity_nm_s_per_rad),
+            shoulder_muscle_zero_rad: f(6, self.shoulder_muscle_zero_rad),
+            shoulder_flexion_sign: f(7, self.shoulder_flexion_sign),
+            forearm_mass_kg: f(8, self.forearm_mass_kg),
+            forearm_length_m: f(9, self.forearm_length_m),
+            forearm_cm_from_proximal_m: f(10, self.forearm_cm_from_proximal_m),
+            forearm_inertia_about_cm_kg_m2: f(11, self.forearm_inertia_about_cm_kg_m2),
+            elbow_viscosity_nm_s_per_rad: f(12, self.elbow_viscosity_nm_s_per_rad),
+            elbow_muscle_zero_rad: f(13, self.elbow_muscle_zero_rad),
+            elbow_flexion_sign: f(14, self.elbow_flexion_sign),
+            hand_mass_kg: f(15, self.hand_mass_kg),
+            hand_length_m: f(16, self.hand_length_m),
+            hand_cm_from_proximal_m: f(17, self.hand_cm_from_proximal_m),
+            hand_inertia_about_cm_kg_m2: f(18, self.hand_inertia_about_cm_kg_m2),
+            wrist_viscosity_nm_s_per_rad: f(19, self.wrist_viscosity_nm_s_per_rad),
+            wrist_muscle_zero_rad: f(20, self.wrist_muscle_zero_rad),
+            wrist_flexion_sign: f(21, self.wrist_flexion_sign),
+            mver: f(22, self.mver),
+            mvshl: f(23, self.mvshl),
+            mvml: f(24, self.mvml),
+            lengthening_pole_fraction: f(25, self.lengthening_pole_fraction),
+            isometric_torque_floor_fraction: f(26, self.isometric_torque_floor_fraction),
+            se_sesh: f(27, self.se_sesh),
+            se_sexm_rad: f(28, self.se_sexm_rad),
+            se_mmax_nm: f(29, self.se_mmax_nm),
+            se_pesh: f(30, self.se_pesh),
+            se_pesl_nm_per_rad: f(31, self.se_pesl_nm_per_rad),
+            se_pexm_rad: f(32, self.se_pexm_rad),
+            se_mxoo_rad: f(33, self.se_mxoo_rad),
+            se_mxsh_rad: f(34, self.se_mxsh_rad),
+            se_mxsl_per_rad: f(35, self.se_mxsl_per_rad),
+            se_mvsh: f(36, self.se_mvsh),
+            se_mvvm_rad_s: f(37, self.se_mvvm_rad_s),
+            sf_sesh: f(38, self.sf_sesh),
+            sf_sexm_rad: f(39, self.sf_sexm_rad),
+            sf_mmax_nm: f(40, self.sf_mmax_nm),
+            sf_pesh: f(41, self.sf_pesh),
+            sf_pesl_nm_per_rad: f(42, self.sf_pesl_nm_per_rad),
+            sf_pexm_rad: f(43, self.sf_pexm_rad),
+            sf_mxoo_rad: f(44, self.sf_mxoo_rad),
+            sf_mxsh_rad: f(45, self.sf_mxsh_rad),
+            sf_mxsl_per_rad: f(46, self.sf_mxsl_per_rad),
+            sf_mvsh: f(47, self.sf_mvsh),
+            sf_mvvm_rad_s: f(48, self.sf_mvvm_rad_s),
+            ee_sesh: f(49, self.ee_sesh),
+            ee_sexm_rad: f(50, self.ee_sexm_rad),
+            ee_mmax_nm: f(51, self.ee_mmax_nm),
+            ee_pesh: f(52, self.ee_pesh),
+            ee_pesl_nm_per_rad: f(53, self.ee_pesl_nm_per_rad),
+            ee_pexm_rad: f(54, self.ee_pexm_rad),
+            ee_mxoo_rad: f(55, self.ee_mxoo_rad),
+            ee_mxsh_rad: f(56, self.ee_mxsh_rad),
+            ee_mxsl_per_rad: f(57, self.ee_mxsl_per_rad),
+            ee_mvsh: f(58, self.ee_mvsh),
+            ee_mvvm_rad_s: f(59, self.ee_mvvm_rad_s),
+            ef_sesh: f(60, self.ef_sesh),
+            ef_sexm_rad: f(61, self.ef_sexm_rad),
+            ef_mmax_nm: f(62, self.ef_mmax_nm),
+            ef_pesh: f(63, self.ef_pesh),
+            ef_pesl_nm_per_rad: f(64, self.ef_pesl_nm_per_rad),
+            ef_pexm_rad: f(65, self.ef_pexm_rad),
+            ef_mxoo_rad: f(66, self.ef_mxoo_rad),
+            ef_mxsh_rad: f(67, self.ef_mxsh_rad),
+            ef_mxsl_per_rad: f(68, self.ef_mxsl_per_rad),
+            ef_mvsh: f(69, self.ef_mvsh),
+            ef_mvvm_rad_s: f(70, self.ef_mvvm_rad_s),
+            wf_sesh: f(71, self.wf_sesh),
+            wf_sexm_rad: f(72, self.wf_sexm_rad),
+            wf_mmax_nm: f(73, self.wf_mmax_nm),
+            wf_pesh: f(74, self.wf_pesh),
+            wf_pesl_nm_per_rad: f(75, self.wf_pesl_nm_per_rad),
+            wf_pexm_rad: f(76, self.wf_pexm_rad),
+            wf_mxoo_rad: f(77, self.wf_mxoo_rad),
+            wf_mxsh_rad: f(78, self.wf_mxsh_rad),
+            wf_mxsl_per_rad: f(79, self.wf_mxsl_per_rad),
+            wf_mvsh: f(80, self.wf_mvsh),
+            wf_mvvm_rad_s: f(81, self.wf_mvvm_rad_s),
+            we_sesh: f(82, self.we_sesh),
+            we_sexm_rad: f(83, self.we_sexm_rad),
+            we_mmax_nm: f(84, self.we_mmax_nm),
+            we_pesh: f(85, self.we_pesh),
+            we_pesl_nm_per_rad: f(86, self.we_pesl_nm_per_rad),
+            we_pexm_rad: f(87, self.we_pexm_rad),
+            we_mxoo_rad: f(88, self.we_mxoo_rad),
+            we_mxsh_rad: f(89, self.we_mxsh_rad),
+            we_mxsl_per_rad: f(90, self.we_mxsl_per_rad),
+            we_mvsh: f(91, self.we_mvsh),
+            we_mvvm_rad_s: f(92, self.we_mvvm_rad_s),
+        }
+    }
 }
 impl Default for Params {
     fn default() -> Self {
@@ -526,93 +826,96 @@ impl Params {
 }
 /// Parameter-only subexpressions, computed once per parameter set.
 #[derive(Debug, Clone, PartialEq)]
-struct Derived {
-    k0: f64,
-    k1: f64,
-    k2: f64,
-    k3: f64,
-    k4: f64,
-    k5: f64,
-    k6: f64,
-    k7: f64,
-    k8: f64,
-    k9: f64,
-    k10: f64,
-    k11: f64,
-    k12: f64,
-    k13: f64,
-    k14: f64,
-    mass_22: f64,
-    se_k1sec: f64,
-    se_k2sec: f64,
-    k18: f64,
-    k19: f64,
-    se_mh_floor: f64,
-    se_pole_shape: f64,
-    mvml_minus_1: f64,
-    pole_continuation_0: f64,
-    pole_continuation_1: f64,
-    se_k1pec: f64,
-    se_k2pec: f64,
-    sf_k1sec: f64,
-    sf_k2sec: f64,
-    k29: f64,
-    sf_mh_floor: f64,
-    sf_pole_shape: f64,
-    sf_k1pec: f64,
-    sf_k2pec: f64,
-    ee_k1sec: f64,
-    ee_k2sec: f64,
-    k36: f64,
-    k37: f64,
-    ee_mh_floor: f64,
-    ee_pole_shape: f64,
-    ee_k1pec: f64,
-    ee_k2pec: f64,
-    ef_k1sec: f64,
-    ef_k2sec: f64,
-    k44: f64,
-    ef_mh_floor: f64,
-    ef_pole_shape: f64,
-    ef_k1pec: f64,
-    ef_k2pec: f64,
-    wf_k1sec: f64,
-    wf_k2sec: f64,
-    k51: f64,
-    k52: f64,
-    wf_mh_floor: f64,
-    wf_pole_shape: f64,
-    wf_k1pec: f64,
-    wf_k2pec: f64,
-    we_k1sec: f64,
-    we_k2sec: f64,
-    k59: f64,
-    we_mh_floor: f64,
-    we_pole_shape: f64,
-    we_k1pec: f64,
-    we_k2pec: f64,
-    k64: f64,
-    k65: f64,
-    k66: f64,
-    k67: f64,
-    k68: f64,
-    k69: f64,
-    k70: f64,
-    k71: f64,
-    k72: f64,
-    k73: f64,
-    k74: f64,
-    k75: f64,
-    k76: f64,
-    k77: f64,
-    k78: f64,
-    k79: f64,
-    k80: f64,
-    k81: f64,
+struct Derived<S = f64> {
+    k0: S,
+    k1: S,
+    k2: S,
+    k3: S,
+    k4: S,
+    k5: S,
+    k6: S,
+    k7: S,
+    k8: S,
+    k9: S,
+    k10: S,
+    k11: S,
+    k12: S,
+    k13: S,
+    k14: S,
+    mass_22: S,
+    se_k1sec: S,
+    se_k2sec: S,
+    k18: S,
+    k19: S,
+    se_mh_floor: S,
+    se_pole_shape: S,
+    mvml_minus_1: S,
+    pole_continuation_0: S,
+    pole_continuation_1: S,
+    se_k1pec: S,
+    se_k2pec: S,
+    sf_k1sec: S,
+    sf_k2sec: S,
+    k29: S,
+    sf_mh_floor: S,
+    sf_pole_shape: S,
+    sf_k1pec: S,
+    sf_k2pec: S,
+    ee_k1sec: S,
+    ee_k2sec: S,
+    k36: S,
+    k37: S,
+    ee_mh_floor: S,
+    ee_pole_shape: S,
+    ee_k1pec: S,
+    ee_k2pec: S,
+    ef_k1sec: S,
+    ef_k2sec: S,
+    k44: S,
+    ef_mh_floor: S,
+    ef_pole_shape: S,
+    ef_k1pec: S,
+    ef_k2pec: S,
+    wf_k1sec: S,
+    wf_k2sec: S,
+    k51: S,
+    k52: S,
+    wf_mh_floor: S,
+    wf_pole_shape: S,
+    wf_k1pec: S,
+    wf_k2pec: S,
+    we_k1sec: S,
+    we_k2sec: S,
+    k59: S,
+    we_mh_floor: S,
+    we_pole_shape: S,
+    we_k1pec: S,
+    we_k2pec: S,
+    k64: S,
+    k65: S,
+    k66: S,
+    k67: S,
+    k68: S,
+    k69: S,
+    k70: S,
+    k71: S,
+    k72: S,
+    k73: S,
+    k74: S,
+    k75: S,
+    k76: S,
+    k77: S,
+    k78: S,
+    k79: S,
+    k80: S,
+    k81: S,
 }
-impl Derived {
+impl<S: Real<Bool = bool>> Derived<S>
+where
+    f64: Scalar<S>,
+{
     #[allow(clippy::let_and_return, clippy::redundant_field_names, unused_variables)]
-    fn new(p: &Params) -> Self {
+    fn new(p: &Params<S>) -> Self {
         let t1 = p.upper_arm_mass_kg
             * (p.upper_arm_cm_from_proximal_m * p.upper_arm_cm_from_proximal_m);
         let t2 = p.upper_arm_length_m * p.upper_arm_length_m;
@@ -624,45 +927,45 @@ impl Derived {
         let t7 = p.hand_mass_kg
             * (p.hand_cm_from_proximal_m * p.hand_cm_from_proximal_m);
         let mass_22 = p.hand_inertia_about_cm_kg_m2 + t7;
-        let se_k1sec = p.se_mmax_nm / (::lanes::exp(p.se_sesh) + -1.0);
+        let se_k1sec = p.se_mmax_nm / (::lanes::Real::exp(p.se_sesh) + -1.0);
         let se_k2sec = p.se_sesh / p.se_sexm_rad;
         let se_mh_floor = p.isometric_torque_floor_fraction * p.se_mmax_nm;
         let se_pole_shape = 1.0 + p.mvshl * p.se_mvsh;
         let mvml_minus_1 = p.mvml + -1.0;
         let t8 = 1.0 - p.lengthening_pole_fraction;
         let pole_continuation_0 = p.lengthening_pole_fraction / t8;
-        let pole_continuation_1 = ::lanes::powi(t8, 2);
-        let se_k1pec = p.se_mmax_nm / 3.0 / (-1.0 + ::lanes::exp(p.se_pesh));
+        let pole_continuation_1 = ::lanes::Real::powi(t8, 2);
+        let se_k1pec = p.se_mmax_nm / 3.0 / (-1.0 + ::lanes::Real::exp(p.se_pesh));
         let se_k2pec = p.se_pesh / p.se_pexm_rad;
-        let sf_k1sec = p.sf_mmax_nm / (-1.0 + ::lanes::exp(p.sf_sesh));
+        let sf_k1sec = p.sf_mmax_nm / (-1.0 + ::lanes::Real::exp(p.sf_sesh));
         let sf_k2sec = p.sf_sesh / p.sf_sexm_rad;
         let sf_mh_floor = p.isometric_torque_floor_fraction * p.sf_mmax_nm;
         let sf_pole_shape = 1.0 + p.mvshl * p.sf_mvsh;
-        let sf_k1pec = p.sf_mmax_nm / 3.0 / (-1.0 + ::lanes::exp(p.sf_pesh));
+        let sf_k1pec = p.sf_mmax_nm / 3.0 / (-1.0 + ::lanes::Real::exp(p.sf_pesh));
         let sf_k2pec = p.sf_pesh / p.sf_pexm_rad;
-        let ee_k1sec = p.ee_mmax_nm / (-1.0 + ::lanes::exp(p.ee_sesh));
+        let ee_k1sec = p.ee_mmax_nm / (-1.0 + ::lanes::Real::exp(p.ee_sesh));
         let ee_k2sec = p.ee_sesh / p.ee_sexm_rad;
         let ee_mh_floor = p.isometric_torque_floor_fraction * p.ee_mmax_nm;
         let ee_pole_shape = 1.0 + p.mvshl * p.ee_mvsh;
-        let ee_k1pec = p.ee_mmax_nm / 3.0 / (-1.0 + ::lanes::exp(p.ee_pesh));
+        let ee_k1pec = p.ee_mmax_nm / 3.0 / (-1.0 + ::lanes::Real::exp(p.ee_pesh));
         let ee_k2pec = p.ee_pesh / p.ee_pexm_rad;
-        let ef_k1sec = p.ef_mmax_nm / (-1.0 + ::lanes::exp(p.ef_sesh));
+        let ef_k1sec = p.ef_mmax_nm / (-1.0 + ::lanes::Real::exp(p.ef_sesh));
         let ef_k2sec = p.ef_sesh / p.ef_sexm_rad;
         let ef_mh_floor = p.isometric_torque_floor_fraction * p.ef_mmax_nm;
         let ef_pole_shape = 1.0 + p.mvshl * p.ef_mvsh;
-        let ef_k1pec = p.ef_mmax_nm / 3.0 / (-1.0 + ::lanes::exp(p.ef_pesh));
+        let ef_k1pec = p.ef_mmax_nm / 3.0 / (-1.0 + ::lanes::Real::exp(p.ef_pesh));
         let ef_k2pec = p.ef_pesh / p.ef_pexm_rad;
-        let wf_k1sec = p.wf_mmax_nm / (-1.0 + ::lanes::exp(p.wf_sesh));
+        let wf_k1sec = p.wf_mmax_nm / (-1.0 + ::lanes::Real::exp(p.wf_sesh));
         let wf_k2sec = p.wf_sesh / p.wf_sexm_rad;
         let wf_mh_floor = p.isometric_torque_floor_fraction * p.wf_mmax_nm;
         let wf_pole_shape = 1.0 + p.mvshl * p.wf_mvsh;
-        let wf_k1pec = p.wf_mmax_nm / 3.0 / (-1.0 + ::lanes::exp(p.wf_pesh));
+        let wf_k1pec = p.wf_mmax_nm / 3.0 / (-1.0 + ::lanes::Real::exp(p.wf_pesh));
         let wf_k2pec = p.wf_pesh / p.wf_pexm_rad;
-        let we_k1sec = p.we_mmax_nm / (-1.0 + ::lanes::exp(p.we_sesh));
+        let we_k1sec = p.we_mmax_nm / (-1.0 + ::lanes::Real::exp(p.we_sesh));
         let we_k2sec = p.we_sesh / p.we_sexm_rad;
         let we_mh_floor = p.isometric_torque_floor_fraction * p.we_mmax_nm;
         let we_pole_shape = 1.0 + p.mvshl * p.we_mvsh;
-        let we_k1pec = p.we_mmax_nm / 3.0 / (-1.0 + ::lanes::exp(p.we_pesh));
+        let we_k1pec = p.we_mmax_nm / 3.0 / (-1.0 + ::lanes::Real::exp(p.we_pesh));
         let we_k2pec = p.we_pesh / p.we_pexm_rad;
         Derived {
             k0: t1,
@@ -783,9 +1086,9 @@ pub struct Outputs<R = f64> {
 }
 /// The generated equations of motion of the arm.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Arm {
-    p: Params,
-    d: Derived,
+pub struct Arm<S = f64> {
+    p: Params<S>,
+    d: Derived<S>,
 }
 #[allow(
     clippy::neg_multiply,
@@ -800,14 +1103,17 @@ pub struct Arm {
     unused_variables,
     unused_parens
 )]
-impl Arm {
+impl<S: Real<Bool = bool>> Arm<S>
+where
+    f64: Scalar<S>,
+{
     /// The equations with these numbers.
-    pub fn new(p: Params) -> Self {
+    pub fn new(p: Params<S>) -> Self {
         let d = Derived::new(&p);
         Arm { p, d }
     }
     /// The numbers the equations read.
-    pub fn params(&self) -> &Params {
+    pub fn params(&self) -> &Params<S> {
         &self.p
     }
     /// dy = f(t, y): t in s, y = (θ rad, θ̇ rad/s, c rad), every entry written.
@@ -815,6 +1121,8 @@ impl Arm {
     pub fn rhs<R: Real>(&self, t: R, y: &[R; DIM], ph: &Phases<R>, dy: &mut [R; DIM])
     where
         f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
     {
         self.rhs_inline(t, y, ph, dy)
     }
@@ -830,6 +1138,8 @@ impl Arm {
     )
     where
         f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
     {
         let (p, d) = (&self.p, &self.d);
         let t1 = y[VELOCITY_SHOULDER] + y[VELOCITY_ELBOW];
@@ -889,7 +1199,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[SE].active, (- (t36 / p.se_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.se_mxsl_per_rad * t36));
-        let se_isometric_torque = R::splat(d.se_mh_floor).max(t37);
+        let se_isometric_torque = ::lanes::Scalar::<R>::lift(d.se_mh_floor).max(t37);
         let se_bh = p.se_mvsh
             * (p.se_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
@@ -927,7 +1237,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[SF].active, (- (t43 / p.sf_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.sf_mxsl_per_rad * t43));
-        let sf_isometric_torque = R::splat(d.sf_mh_floor).max(t44);
+        let sf_isometric_torque = ::lanes::Scalar::<R>::lift(d.sf_mh_floor).max(t44);
         let sf_bh = p.sf_mvsh
             * (p.sf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
@@ -964,7 +1274,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[EE].active, (- (t49 / p.ee_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.ee_mxsl_per_rad * t49));
-        let ee_isometric_torque = R::splat(d.ee_mh_floor).max(t50);
+        let ee_isometric_torque = ::lanes::Scalar::<R>::lift(d.ee_mh_floor).max(t50);
         let ee_bh = p.ee_mvsh
             * (p.ee_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
@@ -1002,7 +1312,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[EF].active, (- (t56 / p.ef_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.ef_mxsl_per_rad * t56));
-        let ef_isometric_torque = R::splat(d.ef_mh_floor).max(t57);
+        let ef_isometric_torque = ::lanes::Scalar::<R>::lift(d.ef_mh_floor).max(t57);
         let ef_bh = p.ef_mvsh
             * (p.ef_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
@@ -1039,7 +1349,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[WF].active, (- (t62 / p.wf_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.wf_mxsl_per_rad * t62));
-        let wf_isometric_torque = R::splat(d.wf_mh_floor).max(t63);
+        let wf_isometric_torque = ::lanes::Scalar::<R>::lift(d.wf_mh_floor).max(t63);
         let wf_bh = p.wf_mvsh
             * (p.wf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
@@ -1077,7 +1387,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[WE].active, (- (t69 / p.we_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.we_mxsl_per_rad * t69));
-        let we_isometric_torque = R::splat(d.we_mh_floor).max(t70);
+        let we_isometric_torque = ::lanes::Scalar::<R>::lift(d.we_mh_floor).max(t70);
         let we_bh = p.we_mvsh
             * (p.we_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
@@ -1159,6 +1469,8 @@ impl Arm {
     )
     where
         f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
     {
         self.jacobian_inline(t, y, ph, jac)
     }
@@ -1174,6 +1486,8 @@ impl Arm {
     )
     where
         f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
     {
         let (p, d) = (&self.p, &self.d);
         let t1 = y[VELOCITY_SHOULDER] + y[VELOCITY_ELBOW];
@@ -1251,8 +1565,8 @@ impl Arm {
         let t62 = p.se_mmax_nm
             * (se_activation
                 * (R::select(ph[SE].active, t61, R::ZERO) + p.se_mxsl_per_rad * t59));
-        let t63 = t62.lt(R::splat(d.se_mh_floor));
-        let se_isometric_torque = R::splat(d.se_mh_floor).max(t62);
+        let t63 = t62.lt(::lanes::Scalar::<R>::lift(d.se_mh_floor));
+        let se_isometric_torque = ::lanes::Scalar::<R>::lift(d.se_mh_floor).max(t62);
         let se_bh = p.se_mvsh
             * (p.se_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
@@ -1291,8 +1605,8 @@ impl Arm {
         let t85 = p.sf_mmax_nm
             * (sf_activation
                 * (R::select(ph[SF].active, t84, R::ZERO) + p.sf_mxsl_per_rad * t82));
-        let t86 = t85.lt(R::splat(d.sf_mh_floor));
-        let sf_isometric_torque = R::splat(d.sf_mh_floor).max(t85);
+        let t86 = t85.lt(::lanes::Scalar::<R>::lift(d.sf_mh_floor));
+        let sf_isometric_torque = ::lanes::Scalar::<R>::lift(d.sf_mh_floor).max(t85);
         let sf_bh = p.sf_mvsh
             * (p.sf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
@@ -1331,8 +1645,8 @@ impl Arm {
         let t107 = p.ee_mmax_nm
             * (ee_activation
                 * (R::select(ph[EE].active, t106, R::ZERO) + p.ee_mxsl_per_rad * t104));
-        let t108 = t107.lt(R::splat(d.ee_mh_floor));
-        let ee_isometric_torque = R::splat(d.ee_mh_floor).max(t107);
+        let t108 = t107.lt(::lanes::Scalar::<R>::lift(d.ee_mh_floor));
+        let ee_isometric_torque = ::lanes::Scalar::<R>::lift(d.ee_mh_floor).max(t107);
         let ee_bh = p.ee_mvsh
             * (p.ee_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
@@ -1372,8 +1686,8 @@ impl Arm {
         let t130 = p.ef_mmax_nm
             * (ef_activation
                 * (R::select(ph[EF].active, t129, R::ZERO) + p.ef_mxsl_per_rad * t127));
-        let t131 = t130.lt(R::splat(d.ef_mh_floor));
-        let ef_isometric_torque = R::splat(d.ef_mh_floor).max(t130);
+        let t131 = t130.lt(::lanes::Scalar::<R>::lift(d.ef_mh_floor));
+        let ef_isometric_torque = ::lanes::Scalar::<R>::lift(d.ef_mh_floor).max(t130);
         let ef_bh = p.ef_mvsh
             * (p.ef_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
@@ -1412,8 +1726,8 @@ impl Arm {
         let t152 = p.wf_mmax_nm
             * (wf_activation
                 * (R::select(ph[WF].active, t151, R::ZERO) + p.wf_mxsl_per_rad * t149));
-        let t153 = t152.lt(R::splat(d.wf_mh_floor));
-        let wf_isometric_torque = R::splat(d.wf_mh_floor).max(t152);
+        let t153 = t152.lt(::lanes::Scalar::<R>::lift(d.wf_mh_floor));
+        let wf_isometric_torque = ::lanes::Scalar::<R>::lift(d.wf_mh_floor).max(t152);
         let wf_bh = p.wf_mvsh
             * (p.wf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
@@ -1453,8 +1767,8 @@ impl Arm {
         let t175 = p.we_mmax_nm
             * (we_activation
                 * (R::select(ph[WE].active, t174, R::ZERO) + p.we_mxsl_per_rad * t172));
-        let t176 = t175.lt(R::splat(d.we_mh_floor));
-        let we_isometric_torque = R::splat(d.we_mh_floor).max(t175);
+        let t176 = t175.lt(::lanes::Scalar::<R>::lift(d.we_mh_floor));
+        let we_isometric_torque = ::lanes::Scalar::<R>::lift(d.we_mh_floor).max(t175);
         let we_bh = p.we_mvsh
             * (p.we_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
@@ -1846,6 +2160,8 @@ impl Arm {
     )
     where
         f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
     {
         self.time_derivative_inline(t, y, ph, dfdt)
     }
@@ -1861,6 +2177,8 @@ impl Arm {
     )
     where
         f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
     {
         let (p, d) = (&self.p, &self.d);
         let (s1, c1) = y[ANGLE_ELBOW].sin_cos();
@@ -1891,8 +2209,8 @@ impl Arm {
             ph[SE].active, (- (t11 / p.se_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.se_mxsl_per_rad * t11;
         let t13 = p.se_mmax_nm * (se_activation * t12);
-        let t14 = t13.lt(R::splat(d.se_mh_floor));
-        let se_isometric_torque = R::splat(d.se_mh_floor).max(t13);
+        let t14 = t13.lt(::lanes::Scalar::<R>::lift(d.se_mh_floor));
+        let se_isometric_torque = ::lanes::Scalar::<R>::lift(d.se_mh_floor).max(t13);
         let se_bh = p.se_mvsh
             * (p.se_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
@@ -1924,8 +2242,8 @@ impl Arm {
             ph[SF].active, (- (t28 / p.sf_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.sf_mxsl_per_rad * t28;
         let t30 = p.sf_mmax_nm * (sf_activation * t29);
-        let t31 = t30.lt(R::splat(d.sf_mh_floor));
-        let sf_isometric_torque = R::splat(d.sf_mh_floor).max(t30);
+        let t31 = t30.lt(::lanes::Scalar::<R>::lift(d.sf_mh_floor));
+        let sf_isometric_torque = ::lanes::Scalar::<R>::lift(d.sf_mh_floor).max(t30);
         let sf_bh = p.sf_mvsh
             * (p.sf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
@@ -1957,8 +2275,8 @@ impl Arm {
             ph[EE].active, (- (t45 / p.ee_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.ee_mxsl_per_rad * t45;
         let t47 = p.ee_mmax_nm * (ee_activation * t46);
-        let t48 = t47.lt(R::splat(d.ee_mh_floor));
-        let ee_isometric_torque = R::splat(d.ee_mh_floor).max(t47);
+        let t48 = t47.lt(::lanes::Scalar::<R>::lift(d.ee_mh_floor));
+        let ee_isometric_torque = ::lanes::Scalar::<R>::lift(d.ee_mh_floor).max(t47);
         let ee_bh = p.ee_mvsh
             * (p.ee_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
@@ -1990,8 +2308,8 @@ impl Arm {
             ph[EF].active, (- (t62 / p.ef_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.ef_mxsl_per_rad * t62;
         let t64 = p.ef_mmax_nm * (ef_activation * t63);
-        let t65 = t64.lt(R::splat(d.ef_mh_floor));
-        let ef_isometric_torque = R::splat(d.ef_mh_floor).max(t64);
+        let t65 = t64.lt(::lanes::Scalar::<R>::lift(d.ef_mh_floor));
+        let ef_isometric_torque = ::lanes::Scalar::<R>::lift(d.ef_mh_floor).max(t64);
         let ef_bh = p.ef_mvsh
             * (p.ef_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
@@ -2023,8 +2341,8 @@ impl Arm {
             ph[WF].active, (- (t79 / p.wf_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.wf_mxsl_per_rad * t79;
         let t81 = p.wf_mmax_nm * (wf_activation * t80);
-        let t82 = t81.lt(R::splat(d.wf_mh_floor));
-        let wf_isometric_torque = R::splat(d.wf_mh_floor).max(t81);
+        let t82 = t81.lt(::lanes::Scalar::<R>::lift(d.wf_mh_floor));
+        let wf_isometric_torque = ::lanes::Scalar::<R>::lift(d.wf_mh_floor).max(t81);
         let wf_bh = p.wf_mvsh
             * (p.wf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
@@ -2056,8 +2374,8 @@ impl Arm {
             ph[WE].active, (- (t96 / p.we_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.we_mxsl_per_rad * t96;
         let t98 = p.we_mmax_nm * (we_activation * t97);
-        let t99 = t98.lt(R::splat(d.we_mh_floor));
-        let we_isometric_torque = R::splat(d.we_mh_floor).max(t98);
+        let t99 = t98.lt(::lanes::Scalar::<R>::lift(d.we_mh_floor));
+        let we_isometric_torque = ::lanes::Scalar::<R>::lift(d.we_mh_floor).max(t98);
         let we_bh = p.we_mvsh
             * (p.we_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
@@ -2213,6 +2531,8 @@ impl Arm {
     )
     where
         f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
     {
         let (p, d) = (&self.p, &self.d);
         let t1 = -t;
@@ -2315,6 +2635,8 @@ impl Arm {
     pub fn outputs<R: Real>(&self, t: R, y: &[R; DIM], ph: &Phases<R>) -> Outputs<R>
     where
         f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
     {
         let (p, d) = (&self.p, &self.d);
         let t1 = -t;
@@ -2334,7 +2656,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[SE].active, (- (t2 / p.se_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.se_mxsl_per_rad * t2));
-        let se_isometric_torque = R::splat(d.se_mh_floor).max(t3);
+        let se_isometric_torque = ::lanes::Scalar::<R>::lift(d.se_mh_floor).max(t3);
         let se_bh = p.se_mvsh
             * (p.se_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
@@ -2372,7 +2694,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[SF].active, (- (t9 / p.sf_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.sf_mxsl_per_rad * t9));
-        let sf_isometric_torque = R::splat(d.sf_mh_floor).max(t10);
+        let sf_isometric_torque = ::lanes::Scalar::<R>::lift(d.sf_mh_floor).max(t10);
         let sf_bh = p.sf_mvsh
             * (p.sf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
@@ -2409,7 +2731,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[EE].active, (- (t15 / p.ee_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.ee_mxsl_per_rad * t15));
-        let ee_isometric_torque = R::splat(d.ee_mh_floor).max(t16);
+        let ee_isometric_torque = ::lanes::Scalar::<R>::lift(d.ee_mh_floor).max(t16);
         let ee_bh = p.ee_mvsh
             * (p.ee_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
@@ -2447,7 +2769,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[EF].active, (- (t22 / p.ef_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.ef_mxsl_per_rad * t22));
-        let ef_isometric_torque = R::splat(d.ef_mh_floor).max(t23);
+        let ef_isometric_torque = ::lanes::Scalar::<R>::lift(d.ef_mh_floor).max(t23);
         let ef_bh = p.ef_mvsh
             * (p.ef_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
@@ -2484,7 +2806,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[WF].active, (- (t28 / p.wf_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.wf_mxsl_per_rad * t28));
-        let wf_isometric_torque = R::splat(d.wf_mh_floor).max(t29);
+        let wf_isometric_torque = ::lanes::Scalar::<R>::lift(d.wf_mh_floor).max(t29);
         let wf_bh = p.wf_mvsh
             * (p.wf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
@@ -2522,7 +2844,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[WE].active, (- (t35 / p.we_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.we_mxsl_per_rad * t35));
-        let we_isometric_torque = R::splat(d.we_mh_floor).max(t36);
+        let we_isometric_torque = ::lanes::Scalar::<R>::lift(d.we_mh_floor).max(t36);
         let we_bh = p.we_mvsh
             * (p.we_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
@@ -2608,6 +2930,8 @@ impl Arm {
     pub fn energy<R: Real>(&self, y: &[R; DIM]) -> (R, R)
     where
         f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
     {
         let (p, d) = (&self.p, &self.d);
         let t1 = y[VELOCITY_SHOULDER] + y[VELOCITY_ELBOW];

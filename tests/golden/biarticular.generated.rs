@@ -2,7 +2,7 @@
 // Do not edit: change the spec (model-spec/arm.ron, or THROWSIM_SPEC) and rebuild.
 // Structure: segments=[upper_arm,forearm,hand] muscles=[SE@upper_arm:agonist,SF@upper_arm:antagonist,EE@forearm:agonist,EF@forearm:antagonist,WF@hand:agonist,WE@hand:antagonist,TL@forearm+upper_arm:agonist,BL@forearm+upper_arm:antagonist] torque_angle=JointFlexion sec_stretch=MuscleAction pec=Literal sec_factor=product clamp_sec=true
 
-use ::lanes::{Real, Scalar};
+use ::lanes::{Over, Real, Scalar};
 /// Number of joints (and segments).
 pub const N_JOINTS: usize = 3;
 /// Number of muscles.
@@ -166,247 +166,625 @@ pub const JAC_VELOCITY_SHOULDER_BY_CC_BL: usize = VELOCITY_SHOULDER + CC_BL * DI
 pub const JAC_VELOCITY_ELBOW_BY_CC_BL: usize = VELOCITY_ELBOW + CC_BL * DIM;
 pub const JAC_VELOCITY_WRIST_BY_CC_BL: usize = VELOCITY_WRIST + CC_BL * DIM;
 pub const JAC_CC_BL_BY_CC_BL: usize = CC_BL + CC_BL * DIM;
-/// Every number the equations read, in SI units. `Default` is the spec's values.
+/// Number of fields of [`Params`].
+pub const N_PARAMS: usize = 119;
+/// The fields of [`Params`], in order (the index of [`Params::map`]).
+pub const PARAM_NAMES: [&str; N_PARAMS] = [
+    "gravity_m_s2",
+    "upper_arm_mass_kg",
+    "upper_arm_length_m",
+    "upper_arm_cm_from_proximal_m",
+    "upper_arm_inertia_about_cm_kg_m2",
+    "shoulder_viscosity_nm_s_per_rad",
+    "shoulder_muscle_zero_rad",
+    "shoulder_flexion_sign",
+    "forearm_mass_kg",
+    "forearm_length_m",
+    "forearm_cm_from_proximal_m",
+    "forearm_inertia_about_cm_kg_m2",
+    "elbow_viscosity_nm_s_per_rad",
+    "elbow_muscle_zero_rad",
+    "elbow_flexion_sign",
+    "hand_mass_kg",
+    "hand_length_m",
+    "hand_cm_from_proximal_m",
+    "hand_inertia_about_cm_kg_m2",
+    "wrist_viscosity_nm_s_per_rad",
+    "wrist_muscle_zero_rad",
+    "wrist_flexion_sign",
+    "mver",
+    "mvshl",
+    "mvml",
+    "lengthening_pole_fraction",
+    "isometric_torque_floor_fraction",
+    "se_sesh",
+    "se_sexm_rad",
+    "se_mmax_nm",
+    "se_pesh",
+    "se_pesl_nm_per_rad",
+    "se_pexm_rad",
+    "se_mxoo_rad",
+    "se_mxsh_rad",
+    "se_mxsl_per_rad",
+    "se_mvsh",
+    "se_mvvm_rad_s",
+    "sf_sesh",
+    "sf_sexm_rad",
+    "sf_mmax_nm",
+    "sf_pesh",
+    "sf_pesl_nm_per_rad",
+    "sf_pexm_rad",
+    "sf_mxoo_rad",
+    "sf_mxsh_rad",
+    "sf_mxsl_per_rad",
+    "sf_mvsh",
+    "sf_mvvm_rad_s",
+    "ee_sesh",
+    "ee_sexm_rad",
+    "ee_mmax_nm",
+    "ee_pesh",
+    "ee_pesl_nm_per_rad",
+    "ee_pexm_rad",
+    "ee_mxoo_rad",
+    "ee_mxsh_rad",
+    "ee_mxsl_per_rad",
+    "ee_mvsh",
+    "ee_mvvm_rad_s",
+    "ef_sesh",
+    "ef_sexm_rad",
+    "ef_mmax_nm",
+    "ef_pesh",
+    "ef_pesl_nm_per_rad",
+    "ef_pexm_rad",
+    "ef_mxoo_rad",
+    "ef_mxsh_rad",
+    "ef_mxsl_per_rad",
+    "ef_mvsh",
+    "ef_mvvm_rad_s",
+    "wf_sesh",
+    "wf_sexm_rad",
+    "wf_mmax_nm",
+    "wf_pesh",
+    "wf_pesl_nm_per_rad",
+    "wf_pexm_rad",
+    "wf_mxoo_rad",
+    "wf_mxsh_rad",
+    "wf_mxsl_per_rad",
+    "wf_mvsh",
+    "wf_mvvm_rad_s",
+    "we_sesh",
+    "we_sexm_rad",
+    "we_mmax_nm",
+    "we_pesh",
+    "we_pesl_nm_per_rad",
+    "we_pexm_rad",
+    "we_mxoo_rad",
+    "we_mxsh_rad",
+    "we_mxsl_per_rad",
+    "we_mvsh",
+    "we_mvvm_rad_s",
+    "tl_sesh",
+    "tl_sexm_rad",
+    "tl_mmax_nm",
+    "tl_pesh",
+    "tl_pesl_nm_per_rad",
+    "tl_pexm_rad",
+    "tl_mxoo_rad",
+    "tl_mxsh_rad",
+    "tl_mxsl_per_rad",
+    "tl_mvsh",
+    "tl_mvvm_rad_s",
+    "tl_elbow_ratio",
+    "tl_shoulder_ratio",
+    "bl_sesh",
+    "bl_sexm_rad",
+    "bl_mmax_nm",
+    "bl_pesh",
+    "bl_pesl_nm_per_rad",
+    "bl_pexm_rad",
+    "bl_mxoo_rad",
+    "bl_mxsh_rad",
+    "bl_mxsl_per_rad",
+    "bl_mvsh",
+    "bl_mvvm_rad_s",
+    "bl_elbow_ratio",
+    "bl_shoulder_ratio",
+];
+/// Every number the equations read, in SI units, of type `S`: `f64`, or a `lanes::Dual` that carries derivatives with respect to some of them. `Default` is the spec's values.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Params {
+pub struct Params<S = f64> {
     /// Gravitational acceleration (m/s²).
-    pub gravity_m_s2: f64,
+    pub gravity_m_s2: S,
     /// upper_arm mass (kg).
-    pub upper_arm_mass_kg: f64,
+    pub upper_arm_mass_kg: S,
     /// upper_arm length (m).
-    pub upper_arm_length_m: f64,
+    pub upper_arm_length_m: S,
     /// upper_arm centre of mass from its proximal joint (m).
-    pub upper_arm_cm_from_proximal_m: f64,
+    pub upper_arm_cm_from_proximal_m: S,
     /// upper_arm moment of inertia about its centre of mass (kg·m²).
-    pub upper_arm_inertia_about_cm_kg_m2: f64,
+    pub upper_arm_inertia_about_cm_kg_m2: S,
     /// shoulder viscosity (N·m·s/rad).
-    pub shoulder_viscosity_nm_s_per_rad: f64,
+    pub shoulder_viscosity_nm_s_per_rad: S,
     /// shoulder muscles' angle zero, joint coordinates (rad).
-    pub shoulder_muscle_zero_rad: f64,
+    pub shoulder_muscle_zero_rad: S,
     /// shoulder flexion sign (±1).
-    pub shoulder_flexion_sign: f64,
+    pub shoulder_flexion_sign: S,
     /// forearm mass (kg).
-    pub forearm_mass_kg: f64,
+    pub forearm_mass_kg: S,
     /// forearm length (m).
-    pub forearm_length_m: f64,
+    pub forearm_length_m: S,
     /// forearm centre of mass from its proximal joint (m).
-    pub forearm_cm_from_proximal_m: f64,
+    pub forearm_cm_from_proximal_m: S,
     /// forearm moment of inertia about its centre of mass (kg·m²).
-    pub forearm_inertia_about_cm_kg_m2: f64,
+    pub forearm_inertia_about_cm_kg_m2: S,
     /// elbow viscosity (N·m·s/rad).
-    pub elbow_viscosity_nm_s_per_rad: f64,
+    pub elbow_viscosity_nm_s_per_rad: S,
     /// elbow muscles' angle zero, joint coordinates (rad).
-    pub elbow_muscle_zero_rad: f64,
+    pub elbow_muscle_zero_rad: S,
     /// elbow flexion sign (±1).
-    pub elbow_flexion_sign: f64,
+    pub elbow_flexion_sign: S,
     /// hand mass (kg).
-    pub hand_mass_kg: f64,
+    pub hand_mass_kg: S,
     /// hand length (m).
-    pub hand_length_m: f64,
+    pub hand_length_m: S,
     /// hand centre of mass from its proximal joint (m).
-    pub hand_cm_from_proximal_m: f64,
+    pub hand_cm_from_proximal_m: S,
     /// hand moment of inertia about its centre of mass (kg·m²).
-    pub hand_inertia_about_cm_kg_m2: f64,
+    pub hand_inertia_about_cm_kg_m2: S,
     /// wrist viscosity (N·m·s/rad).
-    pub wrist_viscosity_nm_s_per_rad: f64,
+    pub wrist_viscosity_nm_s_per_rad: S,
     /// wrist muscles' angle zero, joint coordinates (rad).
-    pub wrist_muscle_zero_rad: f64,
+    pub wrist_muscle_zero_rad: S,
     /// wrist flexion sign (±1).
-    pub wrist_flexion_sign: f64,
+    pub wrist_flexion_sign: S,
     /// MVER (Table M2 constant).
-    pub mver: f64,
+    pub mver: S,
     /// MVSHL (Table M2 constant).
-    pub mvshl: f64,
+    pub mvshl: S,
     /// MVML (Table M2 constant).
-    pub mvml: f64,
+    pub mvml: S,
     /// Eq. 4 is continued linearly past this fraction of the way to its pole.
-    pub lengthening_pole_fraction: f64,
+    pub lengthening_pole_fraction: S,
     /// MH is floored at this fraction of MMAX.
-    pub isometric_torque_floor_fraction: f64,
+    pub isometric_torque_floor_fraction: S,
     /// SE SESH, SEC shape.
-    pub se_sesh: f64,
+    pub se_sesh: S,
     /// SE SEXM, SEC stretch at MMAX (rad).
-    pub se_sexm_rad: f64,
+    pub se_sexm_rad: S,
     /// SE MMAX, maximal isometric torque (N·m).
-    pub se_mmax_nm: f64,
+    pub se_mmax_nm: S,
     /// SE PESH, PEC shape.
-    pub se_pesh: f64,
+    pub se_pesh: S,
     /// SE PESL, PEC linear stiffness (N·m/rad).
-    pub se_pesl_nm_per_rad: f64,
+    pub se_pesl_nm_per_rad: S,
     /// SE PEXM, PEC stretch at MMAX/3 (rad).
-    pub se_pexm_rad: f64,
+    pub se_pexm_rad: S,
     /// SE MXOO, CC angle of maximal torque (rad).
-    pub se_mxoo_rad: f64,
+    pub se_mxoo_rad: S,
     /// SE MXSH, torque-angle width (rad).
-    pub se_mxsh_rad: f64,
+    pub se_mxsh_rad: S,
     /// SE MXSL, torque-angle slope (1/rad).
-    pub se_mxsl_per_rad: f64,
+    pub se_mxsl_per_rad: S,
     /// SE MVSH, torque-velocity curvature.
-    pub se_mvsh: f64,
+    pub se_mvsh: S,
     /// SE MVVM, maximal shortening velocity (rad/s).
-    pub se_mvvm_rad_s: f64,
+    pub se_mvvm_rad_s: S,
     /// SF SESH, SEC shape.
-    pub sf_sesh: f64,
+    pub sf_sesh: S,
     /// SF SEXM, SEC stretch at MMAX (rad).
-    pub sf_sexm_rad: f64,
+    pub sf_sexm_rad: S,
     /// SF MMAX, maximal isometric torque (N·m).
-    pub sf_mmax_nm: f64,
+    pub sf_mmax_nm: S,
     /// SF PESH, PEC shape.
-    pub sf_pesh: f64,
+    pub sf_pesh: S,
     /// SF PESL, PEC linear stiffness (N·m/rad).
-    pub sf_pesl_nm_per_rad: f64,
+    pub sf_pesl_nm_per_rad: S,
     /// SF PEXM, PEC stretch at MMAX/3 (rad).
-    pub sf_pexm_rad: f64,
+    pub sf_pexm_rad: S,
     /// SF MXOO, CC angle of maximal torque (rad).
-    pub sf_mxoo_rad: f64,
+    pub sf_mxoo_rad: S,
     /// SF MXSH, torque-angle width (rad).
-    pub sf_mxsh_rad: f64,
+    pub sf_mxsh_rad: S,
     /// SF MXSL, torque-angle slope (1/rad).
-    pub sf_mxsl_per_rad: f64,
+    pub sf_mxsl_per_rad: S,
     /// SF MVSH, torque-velocity curvature.
-    pub sf_mvsh: f64,
+    pub sf_mvsh: S,
     /// SF MVVM, maximal shortening velocity (rad/s).
-    pub sf_mvvm_rad_s: f64,
+    pub sf_mvvm_rad_s: S,
     /// EE SESH, SEC shape.
-    pub ee_sesh: f64,
+    pub ee_sesh: S,
     /// EE SEXM, SEC stretch at MMAX (rad).
-    pub ee_sexm_rad: f64,
+    pub ee_sexm_rad: S,
     /// EE MMAX, maximal isometric torque (N·m).
-    pub ee_mmax_nm: f64,
+    pub ee_mmax_nm: S,
     /// EE PESH, PEC shape.
-    pub ee_pesh: f64,
+    pub ee_pesh: S,
     /// EE PESL, PEC linear stiffness (N·m/rad).
-    pub ee_pesl_nm_per_rad: f64,
+    pub ee_pesl_nm_per_rad: S,
     /// EE PEXM, PEC stretch at MMAX/3 (rad).
-    pub ee_pexm_rad: f64,
+    pub ee_pexm_rad: S,
     /// EE MXOO, CC angle of maximal torque (rad).
-    pub ee_mxoo_rad: f64,
+    pub ee_mxoo_rad: S,
     /// EE MXSH, torque-angle width (rad).
-    pub ee_mxsh_rad: f64,
+    pub ee_mxsh_rad: S,
     /// EE MXSL, torque-angle slope (1/rad).
-    pub ee_mxsl_per_rad: f64,
+    pub ee_mxsl_per_rad: S,
     /// EE MVSH, torque-velocity curvature.
-    pub ee_mvsh: f64,
+    pub ee_mvsh: S,
     /// EE MVVM, maximal shortening velocity (rad/s).
-    pub ee_mvvm_rad_s: f64,
+    pub ee_mvvm_rad_s: S,
     /// EF SESH, SEC shape.
-    pub ef_sesh: f64,
+    pub ef_sesh: S,
     /// EF SEXM, SEC stretch at MMAX (rad).
-    pub ef_sexm_rad: f64,
+    pub ef_sexm_rad: S,
     /// EF MMAX, maximal isometric torque (N·m).
-    pub ef_mmax_nm: f64,
+    pub ef_mmax_nm: S,
     /// EF PESH, PEC shape.
-    pub ef_pesh: f64,
+    pub ef_pesh: S,
     /// EF PESL, PEC linear stiffness (N·m/rad).
-    pub ef_pesl_nm_per_rad: f64,
+    pub ef_pesl_nm_per_rad: S,
     /// EF PEXM, PEC stretch at MMAX/3 (rad).
-    pub ef_pexm_rad: f64,
+    pub ef_pexm_rad: S,
     /// EF MXOO, CC angle of maximal torque (rad).
-    pub ef_mxoo_rad: f64,
+    pub ef_mxoo_rad: S,
     /// EF MXSH, torque-angle width (rad).
-    pub ef_mxsh_rad: f64,
+    pub ef_mxsh_rad: S,
     /// EF MXSL, torque-angle slope (1/rad).
-    pub ef_mxsl_per_rad: f64,
+    pub ef_mxsl_per_rad: S,
     /// EF MVSH, torque-velocity curvature.
-    pub ef_mvsh: f64,
+    pub ef_mvsh: S,
     /// EF MVVM, maximal shortening velocity (rad/s).
-    pub ef_mvvm_rad_s: f64,
+    pub ef_mvvm_rad_s: S,
     /// WF SESH, SEC shape.
-    pub wf_sesh: f64,
+    pub wf_sesh: S,
     /// WF SEXM, SEC stretch at MMAX (rad).
-    pub wf_sexm_rad: f64,
+    pub wf_sexm_rad: S,
     /// WF MMAX, maximal isometric torque (N·m).
-    pub wf_mmax_nm: f64,
+    pub wf_mmax_nm: S,
     /// WF PESH, PEC shape.
-    pub wf_pesh: f64,
+    pub wf_pesh: S,
     /// WF PESL, PEC linear stiffness (N·m/rad).
-    pub wf_pesl_nm_per_rad: f64,
+    pub wf_pesl_nm_per_rad: S,
     /// WF PEXM, PEC stretch at MMAX/3 (rad).
-    pub wf_pexm_rad: f64,
+    pub wf_pexm_rad: S,
     /// WF MXOO, CC angle of maximal torque (rad).
-    pub wf_mxoo_rad: f64,
+    pub wf_mxoo_rad: S,
     /// WF MXSH, torque-angle width (rad).
-    pub wf_mxsh_rad: f64,
+    pub wf_mxsh_rad: S,
     /// WF MXSL, torque-angle slope (1/rad).
-    pub wf_mxsl_per_rad: f64,
+    pub wf_mxsl_per_rad: S,
     /// WF MVSH, torque-velocity curvature.
-    pub wf_mvsh: f64,
+    pub wf_mvsh: S,
     /// WF MVVM, maximal shortening velocity (rad/s).
-    pub wf_mvvm_rad_s: f64,
+    pub wf_mvvm_rad_s: S,
     /// WE SESH, SEC shape.
-    pub we_sesh: f64,
+    pub we_sesh: S,
     /// WE SEXM, SEC stretch at MMAX (rad).
-    pub we_sexm_rad: f64,
+    pub we_sexm_rad: S,
     /// WE MMAX, maximal isometric torque (N·m).
-    pub we_mmax_nm: f64,
+    pub we_mmax_nm: S,
     /// WE PESH, PEC shape.
-    pub we_pesh: f64,
+    pub we_pesh: S,
     /// WE PESL, PEC linear stiffness (N·m/rad).
-    pub we_pesl_nm_per_rad: f64,
+    pub we_pesl_nm_per_rad: S,
     /// WE PEXM, PEC stretch at MMAX/3 (rad).
-    pub we_pexm_rad: f64,
+    pub we_pexm_rad: S,
     /// WE MXOO, CC angle of maximal torque (rad).
-    pub we_mxoo_rad: f64,
+    pub we_mxoo_rad: S,
     /// WE MXSH, torque-angle width (rad).
-    pub we_mxsh_rad: f64,
+    pub we_mxsh_rad: S,
     /// WE MXSL, torque-angle slope (1/rad).
-    pub we_mxsl_per_rad: f64,
+    pub we_mxsl_per_rad: S,
     /// WE MVSH, torque-velocity curvature.
-    pub we_mvsh: f64,
+    pub we_mvsh: S,
     /// WE MVVM, maximal shortening velocity (rad/s).
-    pub we_mvvm_rad_s: f64,
+    pub we_mvvm_rad_s: S,
     /// TL SESH, SEC shape.
-    pub tl_sesh: f64,
+    pub tl_sesh: S,
     /// TL SEXM, SEC stretch at MMAX (rad).
-    pub tl_sexm_rad: f64,
+    pub tl_sexm_rad: S,
     /// TL MMAX, maximal isometric torque (N·m).
-    pub tl_mmax_nm: f64,
+    pub tl_mmax_nm: S,
     /// TL PESH, PEC shape.
-    pub tl_pesh: f64,
+    pub tl_pesh: S,
     /// TL PESL, PEC linear stiffness (N·m/rad).
-    pub tl_pesl_nm_per_rad: f64,
+    pub tl_pesl_nm_per_rad: S,
     /// TL PEXM, PEC stretch at MMAX/3 (rad).
-    pub tl_pexm_rad: f64,
+    pub tl_pexm_rad: S,
     /// TL MXOO, CC angle of maximal torque (rad).
-    pub tl_mxoo_rad: f64,
+    pub tl_mxoo_rad: S,
     /// TL MXSH, torque-angle width (rad).
-    pub tl_mxsh_rad: f64,
+    pub tl_mxsh_rad: S,
     /// TL MXSL, torque-angle slope (1/rad).
-    pub tl_mxsl_per_rad: f64,
+    pub tl_mxsl_per_rad: S,
     /// TL MVSH, torque-velocity curvature.
-    pub tl_mvsh: f64,
+    pub tl_mvsh: S,
     /// TL MVVM, maximal shortening velocity (rad/s).
-    pub tl_mvvm_rad_s: f64,
+    pub tl_mvvm_rad_s: S,
     /// TL moment-arm ratio at the elbow.
-    pub tl_elbow_ratio: f64,
+    pub tl_elbow_ratio: S,
     /// TL moment-arm ratio at the shoulder.
-    pub tl_shoulder_ratio: f64,
+    pub tl_shoulder_ratio: S,
     /// BL SESH, SEC shape.
-    pub bl_sesh: f64,
+    pub bl_sesh: S,
     /// BL SEXM, SEC stretch at MMAX (rad).
-    pub bl_sexm_rad: f64,
+    pub bl_sexm_rad: S,
     /// BL MMAX, maximal isometric torque (N·m).
-    pub bl_mmax_nm: f64,
+    pub bl_mmax_nm: S,
     /// BL PESH, PEC shape.
-    pub bl_pesh: f64,
+    pub bl_pesh: S,
     /// BL PESL, PEC linear stiffness (N·m/rad).
-    pub bl_pesl_nm_per_rad: f64,
+    pub bl_pesl_nm_per_rad: S,
     /// BL PEXM, PEC stretch at MMAX/3 (rad).
-    pub bl_pexm_rad: f64,
+    pub bl_pexm_rad: S,
     /// BL MXOO, CC angle of maximal torque (rad).
-    pub bl_mxoo_rad: f64,
+    pub bl_mxoo_rad: S,
     /// BL MXSH, torque-angle width (rad).
-    pub bl_mxsh_rad: f64,
+    pub bl_mxsh_rad: S,
     /// BL MXSL, torque-angle slope (1/rad).
-    pub bl_mxsl_per_rad: f64,
+    pub bl_mxsl_per_rad: S,
     /// BL MVSH, torque-velocity curvature.
-    pub bl_mvsh: f64,
+    pub bl_mvsh: S,
     /// BL MVVM, maximal shortening velocity (rad/s).
-    pub bl_mvvm_rad_s: f64,
+    pub bl_mvvm_rad_s: S,
     /// BL moment-arm ratio at the elbow.
-    pub bl_elbow_ratio: f64,
+    pub bl_elbow_ratio: S,
     /// BL moment-arm ratio at the shoulder.
-    pub bl_shoulder_ratio: f64,
+    pub bl_shoulder_ratio: S,
+}
+impl<S: Copy> Params<S> {
+    /// The fields in the order of [`PARAM_NAMES`].
+    pub fn values(&self) -> [S; N_PARAMS] {
+        [
+            self.gravity_m_s2,
+            self.upper_arm_mass_kg,
+            self.upper_arm_length_m,
+            self.upper_arm_cm_from_proximal_m,
+            self.upper_arm_inertia_about_cm_kg_m2,
+            self.shoulder_viscosity_nm_s_per_rad,
+            self.shoulder_muscle_zero_rad,
+            self.shoulder_flexion_sign,
+            self.forearm_mass_kg,
+            self.forearm_length_m,
+            self.forearm_cm_from_proximal_m,
+            self.forearm_inertia_about_cm_kg_m2,
+            self.elbow_viscosity_nm_s_per_rad,
+            self.elbow_muscle_zero_rad,
+            self.elbow_flexion_sign,
+            self.hand_mass_kg,
+            self.hand_length_m,
+            self.hand_cm_from_proximal_m,
+            self.hand_inertia_about_cm_kg_m2,
+            self.wrist_viscosity_nm_s_per_rad,
+            self.wrist_muscle_zero_rad,
+            self.wrist_flexion_sign,
+            self.mver,
+            self.mvshl,
+            self.mvml,
+            self.lengthening_pole_fraction,
+            self.isometric_torque_floor_fraction,
+            self.se_sesh,
+            self.se_sexm_rad,
+            self.se_mmax_nm,
+            self.se_pesh,
+            self.se_pesl_nm_per_rad,
+            self.se_pexm_rad,
+            self.se_mxoo_rad,
+            self.se_mxsh_rad,
+            self.se_mxsl_per_rad,
+            self.se_mvsh,
+            self.se_mvvm_rad_s,
+            self.sf_sesh,
+            self.sf_sexm_rad,
+            self.sf_mmax_nm,
+            self.sf_pesh,
+            self.sf_pesl_nm_per_rad,
+            self.sf_pexm_rad,
+            self.sf_mxoo_rad,
+            self.sf_mxsh_rad,
+            self.sf_mxsl_per_rad,
+            self.sf_mvsh,
+            self.sf_mvvm_rad_s,
+            self.ee_sesh,
+            self.ee_sexm_rad,
+            self.ee_mmax_nm,
+            self.ee_pesh,
+            self.ee_pesl_nm_per_rad,
+            self.ee_pexm_rad,
+            self.ee_mxoo_rad,
+            self.ee_mxsh_rad,
+            self.ee_mxsl_per_rad,
+            self.ee_mvsh,
+            self.ee_mvvm_rad_s,
+            self.ef_sesh,
+            self.ef_sexm_rad,
+            self.ef_mmax_nm,
+            self.ef_pesh,
+            self.ef_pesl_nm_per_rad,
+            self.ef_pexm_rad,
+            self.ef_mxoo_rad,
+            self.ef_mxsh_rad,
+            self.ef_mxsl_per_rad,
+            self.ef_mvsh,
+            self.ef_mvvm_rad_s,
+            self.wf_sesh,
+            self.wf_sexm_rad,
+            self.wf_mmax_nm,
+            self.wf_pesh,
+            self.wf_pesl_nm_per_rad,
+            self.wf_pexm_rad,
+            self.wf_mxoo_rad,
+            self.wf_mxsh_rad,
+            self.wf_mxsl_per_rad,
+            self.wf_mvsh,
+            self.wf_mvvm_rad_s,
+            self.we_sesh,
+            self.we_sexm_rad,
+            self.we_mmax_nm,
+            self.we_pesh,
+            self.we_pesl_nm_per_rad,
+            self.we_pexm_rad,
+            self.we_mxoo_rad,
+            self.we_mxsh_rad,
+            self.we_mxsl_per_rad,
+            self.we_mvsh,
+            self.we_mvvm_rad_s,
+            self.tl_sesh,
+            self.tl_sexm_rad,
+            self.tl_mmax_nm,
+            self.tl_pesh,
+            self.tl_pesl_nm_per_rad,
+            self.tl_pexm_rad,
+            self.tl_mxoo_rad,
+            self.tl_mxsh_rad,
+            self.tl_mxsl_per_rad,
+            self.tl_mvsh,
+            self.tl_mvvm_rad_s,
+            self.tl_elbow_ratio,
+            self.tl_shoulder_ratio,
+            self.bl_sesh,
+            self.bl_sexm_rad,
+            self.bl_mmax_nm,
+            self.bl_pesh,
+            self.bl_pesl_nm_per_rad,
+            self.bl_pexm_rad,
+            self.bl_mxoo_rad,
+            self.bl_mxsh_rad,
+            self.bl_mxsl_per_rad,
+            self.bl_mvsh,
+            self.bl_mvvm_rad_s,
+            self.bl_elbow_ratio,
+            self.bl_shoulder_ratio,
+        ]
+    }
+    /// Field `k` (in the order of [`PARAM_NAMES`]) becomes `f(k, value)`: e.g. the
+    /// same numbers as dual numbers seeded along chosen directions.
+    pub fn map<T>(&self, mut f: impl FnMut(usize, S) -> T) -> Params<T> {
+        Params {
+            gravity_m_s2: f(0, self.gravity_m_s2),
+            upper_arm_mass_kg: f(1, self.upper_arm_mass_kg),
+            upper_arm_length_m: f(2, self.upper_arm_length_m),
+            upper_arm_cm_from_proximal_m: f(3, self.upper_arm_cm_from_proximal_m),
+            upper_arm_inertia_about_cm_kg_m2: f(
+                4,
+                self.upper_arm_inertia_about_cm_kg_m2,
+            ),
+            shoulder_viscosity_nm_s_per_rad: f(5, self.shoulder_viscosity_nm_s_per_rad),
+            shoulder_muscle_zero_rad: f(6, self.shoulder_muscle_zero_rad),
+            shoulder_flexion_sign: f(7, self.shoulder_flexion_sign),
+            forearm_mass_kg: f(8, self.forearm_mass_kg),
+            forearm_length_m: f(9, self.forearm_length_m),
+            forearm_cm_from_proximal_m: f(10, self.forearm_cm_from_proximal_m),
+            forearm_inertia_about_cm_kg_m2: f(11, self.forearm_inertia_about_cm_kg_m2),
+            elbow_viscosity_nm_s_per_rad: f(12, self.elbow_viscosity_nm_s_per_rad),
+            elbow_muscle_zero_rad: f(13, self.elbow_muscle_zero_rad),
+            elbow_flexion_sign: f(14, self.elbow_flexion_sign),
+            hand_mass_kg: f(15, self.hand_mass_kg),
+            hand_length_m: f(16, self.hand_length_m),
+            hand_cm_from_proximal_m: f(17, self.hand_cm_from_proximal_m),
+            hand_inertia_about_cm_kg_m2: f(18, self.hand_inertia_about_cm_kg_m2),
+            wrist_viscosity_nm_s_per_rad: f(19, self.wrist_viscosity_nm_s_per_rad),
+            wrist_muscle_zero_rad: f(20, self.wrist_muscle_zero_rad),
+            wrist_flexion_sign: f(21, self.wrist_flexion_sign),
+            mver: f(22, self.mver),
+            mvshl: f(23, self.mvshl),
+            mvml: f(24, self.mvml),
+            lengthening_pole_fraction: f(25, self.lengthening_pole_fraction),
+            isometric_torque_floor_fraction: f(26, self.isometric_torque_floor_fraction),
+            se_sesh: f(27, self.se_sesh),
+            se_sexm_rad: f(28, self.se_sexm_rad),
+            se_mmax_nm: f(29, self.se_mmax_nm),
+            se_pesh: f(30, self.se_pesh),
+            se_pesl_nm_per_rad: f(31, self.se_pesl_nm_per_rad),
+            se_pexm_rad: f(32, self.se_pexm_rad),
+            se_mxoo_rad: f(33, self.se_mxoo_rad),
+            se_mxsh_rad: f(34, self.se_mxsh_rad),
+            se_mxsl_per_rad: f(35, self.se_mxsl_per_rad),
+            se_mvsh: f(36, self.se_mvsh),
+            se_mvvm_rad_s: f(37, self.se_mvvm_rad_s),
+            sf_sesh: f(38, self.sf_sesh),
+            sf_sexm_rad: f(39, self.sf_sexm_rad),
+            sf_mmax_nm: f(40, self.sf_mmax_nm),
+            sf_pesh: f(41, self.sf_pesh),
+            sf_pesl_nm_per_rad: f(42, self.sf_pesl_nm_per_rad),
+            sf_pexm_rad: f(43, self.sf_pexm_rad),
+            sf_mxoo_rad: f(44, self.sf_mxoo_rad),
+            sf_mxsh_rad: f(45, self.sf_mxsh_rad),
+            sf_mxsl_per_rad: f(46, self.sf_mxsl_per_rad),
+            sf_mvsh: f(47, self.sf_mvsh),
+            sf_mvvm_rad_s: f(48, self.sf_mvvm_rad_s),
+            ee_sesh: f(49, self.ee_sesh),
+            ee_sexm_rad: f(50, self.ee_sexm_rad),
+            ee_mmax_nm: f(51, self.ee_mmax_nm),
+            ee_pesh: f(52, self.ee_pesh),
+            ee_pesl_nm_per_rad: f(53, self.ee_pesl_nm_per_rad),
+            ee_pexm_rad: f(54, self.ee_pexm_rad),
+            ee_mxoo_rad: f(55, self.ee_mxoo_rad),
+            ee_mxsh_rad: f(56, self.ee_mxsh_rad),
+            ee_mxsl_per_rad: f(57, self.ee_mxsl_per_rad),
+            ee_mvsh: f(58, self.ee_mvsh),
+            ee_mvvm_rad_s: f(59, self.ee_mvvm_rad_s),
+            ef_sesh: f(60, self.ef_sesh),
+            ef_sexm_rad: f(61, self.ef_sexm_rad),
+            ef_mmax_nm: f(62, self.ef_mmax_nm),
+            ef_pesh: f(63, self.ef_pesh),
+            ef_pesl_nm_per_rad: f(64, self.ef_pesl_nm_per_rad),
+            ef_pexm_rad: f(65, self.ef_pexm_rad),
+            ef_mxoo_rad: f(66, self.ef_mxoo_rad),
+            ef_mxsh_rad: f(67, self.ef_mxsh_rad),
+            ef_mxsl_per_rad: f(68, self.ef_mxsl_per_rad),
+            ef_mvsh: f(69, self.ef_mvsh),
+            ef_mvvm_rad_s: f(70, self.ef_mvvm_rad_s),
+            wf_sesh: f(71, self.wf_sesh),
+            wf_sexm_rad: f(72, self.wf_sexm_rad),
+            wf_mmax_nm: f(73, self.wf_mmax_nm),
+            wf_pesh: f(74, self.wf_pesh),
+            wf_pesl_nm_per_rad: f(75, self.wf_pesl_nm_per_rad),
+            wf_pexm_rad: f(76, self.wf_pexm_rad),
+            wf_mxoo_rad: f(77, self.wf_mxoo_rad),
+            wf_mxsh_rad: f(78, self.wf_mxsh_rad),
+            wf_mxsl_per_rad: f(79, self.wf_mxsl_per_rad),
+            wf_mvsh: f(80, self.wf_mvsh),
+            wf_mvvm_rad_s: f(81, self.wf_mvvm_rad_s),
+            we_sesh: f(82, self.we_sesh),
+            we_sexm_rad: f(83, self.we_sexm_rad),
+            we_mmax_nm: f(84, self.we_mmax_nm),
+            we_pesh: f(85, self.we_pesh),
+            we_pesl_nm_per_rad: f(86, self.we_pesl_nm_per_rad),
+            we_pexm_rad: f(87, self.we_pexm_rad),
+            we_mxoo_rad: f(88, self.we_mxoo_rad),
+            we_mxsh_rad: f(89, self.we_mxsh_rad),
+            we_mxsl_per_rad: f(90, self.we_mxsl_per_rad),
+            we_mvsh: f(91, self.we_mvsh),
+            we_mvvm_rad_s: f(92, self.we_mvvm_rad_s),
+            tl_sesh: f(93, self.tl_sesh),
+            tl_sexm_rad: f(94, self.tl_sexm_rad),
+            tl_mmax_nm: f(95, self.tl_mmax_nm),
+            tl_pesh: f(96, self.tl_pesh),
+            tl_pesl_nm_per_rad: f(97, self.tl_pesl_nm_per_rad),
+            tl_pexm_rad: f(98, self.tl_pexm_rad),
+            tl_mxoo_rad: f(99, self.tl_mxoo_rad),
+            tl_mxsh_rad: f(100, self.tl_mxsh_rad),
+            tl_mxsl_per_rad: f(101, self.tl_mxsl_per_rad),
+            tl_mvsh: f(102, self.tl_mvsh),
+            tl_mvvm_rad_s: f(103, self.tl_mvvm_rad_s),
+            tl_elbow_ratio: f(104, self.tl_elbow_ratio),
+            tl_shoulder_ratio: f(105, self.tl_shoulder_ratio),
+            bl_sesh: f(106, self.bl_sesh),
+            bl_sexm_rad: f(107, self.bl_sexm_rad),
+            bl_mmax_nm: f(108, self.bl_mmax_nm),
+            bl_pesh: f(109, self.bl_pesh),
+            bl_pesl_nm_per_rad: f(110, self.bl_pesl_nm_per_rad),
+            bl_pexm_rad: f(111, self.bl_pexm_rad),
+            bl_mxoo_rad: f(112, self.bl_mxoo_rad),
+            bl_mxsh_rad: f(113, self.bl_mxsh_rad),
+            bl_mxsl_per_rad: f(114, self.bl_mxsl_per_rad),
+            bl_mvsh: f(115, self.bl_mvsh),
+            bl_mvvm_rad_s: f(116, self.bl_mvvm_rad_s),
+            bl_elbow_ratio: f(117, self.bl_elbow_ratio),
+            bl_shoulder_ratio: f(118, self.bl_shoulder_ratio),
+        }
+    }
 }
 impl Default for Params {
     fn default() -> Self {
@@ -663,127 +1041,130 @@ impl Params {
 }
 /// Parameter-only subexpressions, computed once per parameter set.
 #[derive(Debug, Clone, PartialEq)]
-struct Derived {
-    k0: f64,
-    k1: f64,
-    k2: f64,
-    k3: f64,
-    k4: f64,
-    k5: f64,
-    k6: f64,
-    k7: f64,
-    k8: f64,
-    k9: f64,
-    k10: f64,
-    k11: f64,
-    k12: f64,
-    k13: f64,
-    k14: f64,
-    mass_22: f64,
-    se_k1sec: f64,
-    se_k2sec: f64,
-    k18: f64,
-    k19: f64,
-    se_mh_floor: f64,
-    se_pole_shape: f64,
-    mvml_minus_1: f64,
-    pole_continuation_0: f64,
-    pole_continuation_1: f64,
-    se_k1pec: f64,
-    se_k2pec: f64,
-    sf_k1sec: f64,
-    sf_k2sec: f64,
-    k29: f64,
-    sf_mh_floor: f64,
-    sf_pole_shape: f64,
-    sf_k1pec: f64,
-    sf_k2pec: f64,
-    ee_k1sec: f64,
-    ee_k2sec: f64,
-    k36: f64,
-    k37: f64,
-    ee_mh_floor: f64,
-    ee_pole_shape: f64,
-    ee_k1pec: f64,
-    ee_k2pec: f64,
-    ef_k1sec: f64,
-    ef_k2sec: f64,
-    k44: f64,
-    ef_mh_floor: f64,
-    ef_pole_shape: f64,
-    ef_k1pec: f64,
-    ef_k2pec: f64,
-    wf_k1sec: f64,
-    wf_k2sec: f64,
-    k51: f64,
-    k52: f64,
-    wf_mh_floor: f64,
-    wf_pole_shape: f64,
-    wf_k1pec: f64,
-    wf_k2pec: f64,
-    we_k1sec: f64,
-    we_k2sec: f64,
-    k59: f64,
-    we_mh_floor: f64,
-    we_pole_shape: f64,
-    we_k1pec: f64,
-    we_k2pec: f64,
-    tl_k1sec: f64,
-    tl_k2sec: f64,
-    k66: f64,
-    k67: f64,
-    tl_mh_floor: f64,
-    tl_pole_shape: f64,
-    tl_k1pec: f64,
-    tl_k2pec: f64,
-    bl_k1sec: f64,
-    bl_k2sec: f64,
-    k74: f64,
-    k75: f64,
-    bl_mh_floor: f64,
-    bl_pole_shape: f64,
-    bl_k1pec: f64,
-    bl_k2pec: f64,
-    k80: f64,
-    k81: f64,
-    k82: f64,
-    k83: f64,
-    k84: f64,
-    k85: f64,
-    k86: f64,
-    k87: f64,
-    k88: f64,
-    k89: f64,
-    k90: f64,
-    k91: f64,
-    k92: f64,
-    k93: f64,
-    k94: f64,
-    k95: f64,
-    k96: f64,
-    k97: f64,
-    k98: f64,
-    k99: f64,
-    k100: f64,
-    k101: f64,
-    k102: f64,
-    k103: f64,
-    k104: f64,
-    k105: f64,
-    k106: f64,
-    k107: f64,
-    k108: f64,
-    k109: f64,
-    k110: f64,
-    k111: f64,
-    k112: f64,
-    k113: f64,
-    k114: f64,
-    k115: f64,
+struct Derived<S = f64> {
+    k0: S,
+    k1: S,
+    k2: S,
+    k3: S,
+    k4: S,
+    k5: S,
+    k6: S,
+    k7: S,
+    k8: S,
+    k9: S,
+    k10: S,
+    k11: S,
+    k12: S,
+    k13: S,
+    k14: S,
+    mass_22: S,
+    se_k1sec: S,
+    se_k2sec: S,
+    k18: S,
+    k19: S,
+    se_mh_floor: S,
+    se_pole_shape: S,
+    mvml_minus_1: S,
+    pole_continuation_0: S,
+    pole_continuation_1: S,
+    se_k1pec: S,
+    se_k2pec: S,
+    sf_k1sec: S,
+    sf_k2sec: S,
+    k29: S,
+    sf_mh_floor: S,
+    sf_pole_shape: S,
+    sf_k1pec: S,
+    sf_k2pec: S,
+    ee_k1sec: S,
+    ee_k2sec: S,
+    k36: S,
+    k37: S,
+    ee_mh_floor: S,
+    ee_pole_shape: S,
+    ee_k1pec: S,
+    ee_k2pec: S,
+    ef_k1sec: S,
+    ef_k2sec: S,
+    k44: S,
+    ef_mh_floor: S,
+    ef_pole_shape: S,
+    ef_k1pec: S,
+    ef_k2pec: S,
+    wf_k1sec: S,
+    wf_k2sec: S,
+    k51: S,
+    k52: S,
+    wf_mh_floor: S,
+    wf_pole_shape: S,
+    wf_k1pec: S,
+    wf_k2pec: S,
+    we_k1sec: S,
+    we_k2sec: S,
+    k59: S,
+    we_mh_floor: S,
+    we_pole_shape: S,
+    we_k1pec: S,
+    we_k2pec: S,
+    tl_k1sec: S,
+    tl_k2sec: S,
+    k66: S,
+    k67: S,
+    tl_mh_floor: S,
+    tl_pole_shape: S,
+    tl_k1pec: S,
+    tl_k2pec: S,
+    bl_k1sec: S,
+    bl_k2sec: S,
+    k74: S,
+    k75: S,
+    bl_mh_floor: S,
+    bl_pole_shape: S,
+    bl_k1pec: S,
+    bl_k2pec: S,
+    k80: S,
+    k81: S,
+    k82: S,
+    k83: S,
+    k84: S,
+    k85: S,
+    k86: S,
+    k87: S,
+    k88: S,
+    k89: S,
+    k90: S,
+    k91: S,
+    k92: S,
+    k93: S,
+    k94: S,
+    k95: S,
+    k96: S,
+    k97: S,
+    k98: S,
+    k99: S,
+    k100: S,
+    k101: S,
+    k102: S,
+    k103: S,
+    k104: S,
+    k105: S,
+    k106: S,
+    k107: S,
+    k108: S,
+    k109: S,
+    k110: S,
+    k111: S,
+    k112: S,
+    k113: S,
+    k114: S,
+    k115: S,
 }
-impl Derived {
+impl<S: Real<Bool = bool>> Derived<S>
+where
+    f64: Scalar<S>,
+{
     #[allow(clippy::let_and_return, clippy::redundant_field_names, unused_variables)]
-    fn new(p: &Params) -> Self {
+    fn new(p: &Params<S>) -> Self {
         let t1 = p.upper_arm_mass_kg
             * (p.upper_arm_cm_from_proximal_m * p.upper_arm_cm_from_proximal_m);
         let t2 = p.upper_arm_length_m * p.upper_arm_length_m;
@@ -795,61 +1176,61 @@ impl Derived {
         let t7 = p.hand_mass_kg
             * (p.hand_cm_from_proximal_m * p.hand_cm_from_proximal_m);
         let mass_22 = p.hand_inertia_about_cm_kg_m2 + t7;
-        let se_k1sec = p.se_mmax_nm / (::lanes::exp(p.se_sesh) + -1.0);
+        let se_k1sec = p.se_mmax_nm / (::lanes::Real::exp(p.se_sesh) + -1.0);
         let se_k2sec = p.se_sesh / p.se_sexm_rad;
         let se_mh_floor = p.isometric_torque_floor_fraction * p.se_mmax_nm;
         let se_pole_shape = 1.0 + p.mvshl * p.se_mvsh;
         let mvml_minus_1 = p.mvml + -1.0;
         let t8 = 1.0 - p.lengthening_pole_fraction;
         let pole_continuation_0 = p.lengthening_pole_fraction / t8;
-        let pole_continuation_1 = ::lanes::powi(t8, 2);
-        let se_k1pec = p.se_mmax_nm / 3.0 / (-1.0 + ::lanes::exp(p.se_pesh));
+        let pole_continuation_1 = ::lanes::Real::powi(t8, 2);
+        let se_k1pec = p.se_mmax_nm / 3.0 / (-1.0 + ::lanes::Real::exp(p.se_pesh));
         let se_k2pec = p.se_pesh / p.se_pexm_rad;
-        let sf_k1sec = p.sf_mmax_nm / (-1.0 + ::lanes::exp(p.sf_sesh));
+        let sf_k1sec = p.sf_mmax_nm / (-1.0 + ::lanes::Real::exp(p.sf_sesh));
         let sf_k2sec = p.sf_sesh / p.sf_sexm_rad;
         let sf_mh_floor = p.isometric_torque_floor_fraction * p.sf_mmax_nm;
         let sf_pole_shape = 1.0 + p.mvshl * p.sf_mvsh;
-        let sf_k1pec = p.sf_mmax_nm / 3.0 / (-1.0 + ::lanes::exp(p.sf_pesh));
+        let sf_k1pec = p.sf_mmax_nm / 3.0 / (-1.0 + ::lanes::Real::exp(p.sf_pesh));
         let sf_k2pec = p.sf_pesh / p.sf_pexm_rad;
-        let ee_k1sec = p.ee_mmax_nm / (-1.0 + ::lanes::exp(p.ee_sesh));
+        let ee_k1sec = p.ee_mmax_nm / (-1.0 + ::lanes::Real::exp(p.ee_sesh));
         let ee_k2sec = p.ee_sesh / p.ee_sexm_rad;
         let ee_mh_floor = p.isometric_torque_floor_fraction * p.ee_mmax_nm;
         let ee_pole_shape = 1.0 + p.mvshl * p.ee_mvsh;
-        let ee_k1pec = p.ee_mmax_nm / 3.0 / (-1.0 + ::lanes::exp(p.ee_pesh));
+        let ee_k1pec = p.ee_mmax_nm / 3.0 / (-1.0 + ::lanes::Real::exp(p.ee_pesh));
         let ee_k2pec = p.ee_pesh / p.ee_pexm_rad;
-        let ef_k1sec = p.ef_mmax_nm / (-1.0 + ::lanes::exp(p.ef_sesh));
+        let ef_k1sec = p.ef_mmax_nm / (-1.0 + ::lanes::Real::exp(p.ef_sesh));
         let ef_k2sec = p.ef_sesh / p.ef_sexm_rad;
         let ef_mh_floor = p.isometric_torque_floor_fraction * p.ef_mmax_nm;
         let ef_pole_shape = 1.0 + p.mvshl * p.ef_mvsh;
-        let ef_k1pec = p.ef_mmax_nm / 3.0 / (-1.0 + ::lanes::exp(p.ef_pesh));
+        let ef_k1pec = p.ef_mmax_nm / 3.0 / (-1.0 + ::lanes::Real::exp(p.ef_pesh));
         let ef_k2pec = p.ef_pesh / p.ef_pexm_rad;
-        let wf_k1sec = p.wf_mmax_nm / (-1.0 + ::lanes::exp(p.wf_sesh));
+        let wf_k1sec = p.wf_mmax_nm / (-1.0 + ::lanes::Real::exp(p.wf_sesh));
         let wf_k2sec = p.wf_sesh / p.wf_sexm_rad;
         let wf_mh_floor = p.isometric_torque_floor_fraction * p.wf_mmax_nm;
         let wf_pole_shape = 1.0 + p.mvshl * p.wf_mvsh;
-        let wf_k1pec = p.wf_mmax_nm / 3.0 / (-1.0 + ::lanes::exp(p.wf_pesh));
+        let wf_k1pec = p.wf_mmax_nm / 3.0 / (-1.0 + ::lanes::Real::exp(p.wf_pesh));
         let wf_k2pec = p.wf_pesh / p.wf_pexm_rad;
-        let we_k1sec = p.we_mmax_nm / (-1.0 + ::lanes::exp(p.we_sesh));
+        let we_k1sec = p.we_mmax_nm / (-1.0 + ::lanes::Real::exp(p.we_sesh));
         let we_k2sec = p.we_sesh / p.we_sexm_rad;
         let we_mh_floor = p.isometric_torque_floor_fraction * p.we_mmax_nm;
         let we_pole_shape = 1.0 + p.mvshl * p.we_mvsh;
-        let we_k1pec = p.we_mmax_nm / 3.0 / (-1.0 + ::lanes::exp(p.we_pesh));
+        let we_k1pec = p.we_mmax_nm / 3.0 / (-1.0 + ::lanes::Real::exp(p.we_pesh));
         let we_k2pec = p.we_pesh / p.we_pexm_rad;
         let tl_zero = p.elbow_muscle_zero_rad * p.tl_elbow_ratio
             + p.shoulder_muscle_zero_rad * p.tl_shoulder_ratio;
-        let tl_k1sec = p.tl_mmax_nm / (-1.0 + ::lanes::exp(p.tl_sesh));
+        let tl_k1sec = p.tl_mmax_nm / (-1.0 + ::lanes::Real::exp(p.tl_sesh));
         let tl_k2sec = p.tl_sesh / p.tl_sexm_rad;
         let tl_mh_floor = p.isometric_torque_floor_fraction * p.tl_mmax_nm;
         let tl_pole_shape = 1.0 + p.mvshl * p.tl_mvsh;
-        let tl_k1pec = p.tl_mmax_nm / 3.0 / (-1.0 + ::lanes::exp(p.tl_pesh));
+        let tl_k1pec = p.tl_mmax_nm / 3.0 / (-1.0 + ::lanes::Real::exp(p.tl_pesh));
         let tl_k2pec = p.tl_pesh / p.tl_pexm_rad;
         let bl_zero = p.elbow_muscle_zero_rad * p.bl_elbow_ratio
             + p.shoulder_muscle_zero_rad * p.bl_shoulder_ratio;
-        let bl_k1sec = p.bl_mmax_nm / (-1.0 + ::lanes::exp(p.bl_sesh));
+        let bl_k1sec = p.bl_mmax_nm / (-1.0 + ::lanes::Real::exp(p.bl_sesh));
         let bl_k2sec = p.bl_sesh / p.bl_sexm_rad;
         let bl_mh_floor = p.isometric_torque_floor_fraction * p.bl_mmax_nm;
         let bl_pole_shape = 1.0 + p.mvshl * p.bl_mvsh;
-        let bl_k1pec = p.bl_mmax_nm / 3.0 / (-1.0 + ::lanes::exp(p.bl_pesh));
+        let bl_k1pec = p.bl_mmax_nm / 3.0 / (-1.0 + ::lanes::Real::exp(p.bl_pesh));
         let bl_k2pec = p.bl_pesh / p.bl_pexm_rad;
         let t9 = -p.elbow_flexion_sign;
         Derived {
@@ -1005,9 +1386,9 @@ pub struct Outputs<R = f64> {
 }
 /// The generated equations of motion of the arm.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Arm {
-    p: Params,
-    d: Derived,
+pub struct Arm<S = f64> {
+    p: Params<S>,
+    d: Derived<S>,
 }
 #[allow(
     clippy::neg_multiply,
@@ -1022,14 +1403,17 @@ pub struct Arm {
     unused_variables,
     unused_parens
 )]
-impl Arm {
+impl<S: Real<Bool = bool>> Arm<S>
+where
+    f64: Scalar<S>,
+{
     /// The equations with these numbers.
-    pub fn new(p: Params) -> Self {
+    pub fn new(p: Params<S>) -> Self {
         let d = Derived::new(&p);
         Arm { p, d }
     }
     /// The numbers the equations read.
-    pub fn params(&self) -> &Params {
+    pub fn params(&self) -> &Params<S> {
         &self.p
     }
     /// dy = f(t, y): t in s, y = (θ rad, θ̇ rad/s, c rad), every entry written.
@@ -1037,6 +1421,8 @@ impl Arm {
     pub fn rhs<R: Real>(&self, t: R, y: &[R; DIM], ph: &Phases<R>, dy: &mut [R; DIM])
     where
         f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
     {
         self.rhs_inline(t, y, ph, dy)
     }
@@ -1052,6 +1438,8 @@ impl Arm {
     )
     where
         f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
     {
         let (p, d) = (&self.p, &self.d);
         let t1 = y[VELOCITY_SHOULDER] + y[VELOCITY_ELBOW];
@@ -1111,7 +1499,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[SE].active, (- (t36 / p.se_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.se_mxsl_per_rad * t36));
-        let se_isometric_torque = R::splat(d.se_mh_floor).max(t37);
+        let se_isometric_torque = ::lanes::Scalar::<R>::lift(d.se_mh_floor).max(t37);
         let se_bh = p.se_mvsh
             * (p.se_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
@@ -1149,7 +1537,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[SF].active, (- (t43 / p.sf_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.sf_mxsl_per_rad * t43));
-        let sf_isometric_torque = R::splat(d.sf_mh_floor).max(t44);
+        let sf_isometric_torque = ::lanes::Scalar::<R>::lift(d.sf_mh_floor).max(t44);
         let sf_bh = p.sf_mvsh
             * (p.sf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
@@ -1186,7 +1574,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[EE].active, (- (t49 / p.ee_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.ee_mxsl_per_rad * t49));
-        let ee_isometric_torque = R::splat(d.ee_mh_floor).max(t50);
+        let ee_isometric_torque = ::lanes::Scalar::<R>::lift(d.ee_mh_floor).max(t50);
         let ee_bh = p.ee_mvsh
             * (p.ee_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
@@ -1224,7 +1612,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[EF].active, (- (t56 / p.ef_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.ef_mxsl_per_rad * t56));
-        let ef_isometric_torque = R::splat(d.ef_mh_floor).max(t57);
+        let ef_isometric_torque = ::lanes::Scalar::<R>::lift(d.ef_mh_floor).max(t57);
         let ef_bh = p.ef_mvsh
             * (p.ef_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
@@ -1261,7 +1649,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[WF].active, (- (t62 / p.wf_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.wf_mxsl_per_rad * t62));
-        let wf_isometric_torque = R::splat(d.wf_mh_floor).max(t63);
+        let wf_isometric_torque = ::lanes::Scalar::<R>::lift(d.wf_mh_floor).max(t63);
         let wf_bh = p.wf_mvsh
             * (p.wf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
@@ -1299,7 +1687,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[WE].active, (- (t69 / p.we_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.we_mxsl_per_rad * t69));
-        let we_isometric_torque = R::splat(d.we_mh_floor).max(t70);
+        let we_isometric_torque = ::lanes::Scalar::<R>::lift(d.we_mh_floor).max(t70);
         let we_bh = p.we_mvsh
             * (p.we_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
@@ -1340,7 +1728,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[TL].active, (- (t75 / p.tl_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.tl_mxsl_per_rad * t75));
-        let tl_isometric_torque = R::splat(d.tl_mh_floor).max(t76);
+        let tl_isometric_torque = ::lanes::Scalar::<R>::lift(d.tl_mh_floor).max(t76);
         let tl_bh = p.tl_mvsh
             * (p.tl_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - tl_isometric_torque / p.tl_mmax_nm)));
@@ -1382,7 +1770,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[BL].active, (- (t82 / p.bl_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.bl_mxsl_per_rad * t82));
-        let bl_isometric_torque = R::splat(d.bl_mh_floor).max(t83);
+        let bl_isometric_torque = ::lanes::Scalar::<R>::lift(d.bl_mh_floor).max(t83);
         let bl_bh = p.bl_mvsh
             * (p.bl_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - bl_isometric_torque / p.bl_mmax_nm)));
@@ -1469,6 +1857,8 @@ impl Arm {
     )
     where
         f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
     {
         self.jacobian_inline(t, y, ph, jac)
     }
@@ -1484,6 +1874,8 @@ impl Arm {
     )
     where
         f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
     {
         let (p, d) = (&self.p, &self.d);
         let t1 = y[VELOCITY_SHOULDER] + y[VELOCITY_ELBOW];
@@ -1561,8 +1953,8 @@ impl Arm {
         let t62 = p.se_mmax_nm
             * (se_activation
                 * (R::select(ph[SE].active, t61, R::ZERO) + p.se_mxsl_per_rad * t59));
-        let t63 = t62.lt(R::splat(d.se_mh_floor));
-        let se_isometric_torque = R::splat(d.se_mh_floor).max(t62);
+        let t63 = t62.lt(::lanes::Scalar::<R>::lift(d.se_mh_floor));
+        let se_isometric_torque = ::lanes::Scalar::<R>::lift(d.se_mh_floor).max(t62);
         let se_bh = p.se_mvsh
             * (p.se_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
@@ -1601,8 +1993,8 @@ impl Arm {
         let t85 = p.sf_mmax_nm
             * (sf_activation
                 * (R::select(ph[SF].active, t84, R::ZERO) + p.sf_mxsl_per_rad * t82));
-        let t86 = t85.lt(R::splat(d.sf_mh_floor));
-        let sf_isometric_torque = R::splat(d.sf_mh_floor).max(t85);
+        let t86 = t85.lt(::lanes::Scalar::<R>::lift(d.sf_mh_floor));
+        let sf_isometric_torque = ::lanes::Scalar::<R>::lift(d.sf_mh_floor).max(t85);
         let sf_bh = p.sf_mvsh
             * (p.sf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
@@ -1641,8 +2033,8 @@ impl Arm {
         let t107 = p.ee_mmax_nm
             * (ee_activation
                 * (R::select(ph[EE].active, t106, R::ZERO) + p.ee_mxsl_per_rad * t104));
-        let t108 = t107.lt(R::splat(d.ee_mh_floor));
-        let ee_isometric_torque = R::splat(d.ee_mh_floor).max(t107);
+        let t108 = t107.lt(::lanes::Scalar::<R>::lift(d.ee_mh_floor));
+        let ee_isometric_torque = ::lanes::Scalar::<R>::lift(d.ee_mh_floor).max(t107);
         let ee_bh = p.ee_mvsh
             * (p.ee_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
@@ -1682,8 +2074,8 @@ impl Arm {
         let t130 = p.ef_mmax_nm
             * (ef_activation
                 * (R::select(ph[EF].active, t129, R::ZERO) + p.ef_mxsl_per_rad * t127));
-        let t131 = t130.lt(R::splat(d.ef_mh_floor));
-        let ef_isometric_torque = R::splat(d.ef_mh_floor).max(t130);
+        let t131 = t130.lt(::lanes::Scalar::<R>::lift(d.ef_mh_floor));
+        let ef_isometric_torque = ::lanes::Scalar::<R>::lift(d.ef_mh_floor).max(t130);
         let ef_bh = p.ef_mvsh
             * (p.ef_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
@@ -1722,8 +2114,8 @@ impl Arm {
         let t152 = p.wf_mmax_nm
             * (wf_activation
                 * (R::select(ph[WF].active, t151, R::ZERO) + p.wf_mxsl_per_rad * t149));
-        let t153 = t152.lt(R::splat(d.wf_mh_floor));
-        let wf_isometric_torque = R::splat(d.wf_mh_floor).max(t152);
+        let t153 = t152.lt(::lanes::Scalar::<R>::lift(d.wf_mh_floor));
+        let wf_isometric_torque = ::lanes::Scalar::<R>::lift(d.wf_mh_floor).max(t152);
         let wf_bh = p.wf_mvsh
             * (p.wf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
@@ -1763,8 +2155,8 @@ impl Arm {
         let t175 = p.we_mmax_nm
             * (we_activation
                 * (R::select(ph[WE].active, t174, R::ZERO) + p.we_mxsl_per_rad * t172));
-        let t176 = t175.lt(R::splat(d.we_mh_floor));
-        let we_isometric_torque = R::splat(d.we_mh_floor).max(t175);
+        let t176 = t175.lt(::lanes::Scalar::<R>::lift(d.we_mh_floor));
+        let we_isometric_torque = ::lanes::Scalar::<R>::lift(d.we_mh_floor).max(t175);
         let we_bh = p.we_mvsh
             * (p.we_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
@@ -1805,8 +2197,8 @@ impl Arm {
         let t197 = p.tl_mmax_nm
             * (tl_activation
                 * (R::select(ph[TL].active, t196, R::ZERO) + p.tl_mxsl_per_rad * t194));
-        let t198 = t197.lt(R::splat(d.tl_mh_floor));
-        let tl_isometric_torque = R::splat(d.tl_mh_floor).max(t197);
+        let t198 = t197.lt(::lanes::Scalar::<R>::lift(d.tl_mh_floor));
+        let tl_isometric_torque = ::lanes::Scalar::<R>::lift(d.tl_mh_floor).max(t197);
         let tl_bh = p.tl_mvsh
             * (p.tl_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - tl_isometric_torque / p.tl_mmax_nm)));
@@ -1848,8 +2240,8 @@ impl Arm {
         let t220 = p.bl_mmax_nm
             * (bl_activation
                 * (R::select(ph[BL].active, t219, R::ZERO) + p.bl_mxsl_per_rad * t217));
-        let t221 = t220.lt(R::splat(d.bl_mh_floor));
-        let bl_isometric_torque = R::splat(d.bl_mh_floor).max(t220);
+        let t221 = t220.lt(::lanes::Scalar::<R>::lift(d.bl_mh_floor));
+        let bl_isometric_torque = ::lanes::Scalar::<R>::lift(d.bl_mh_floor).max(t220);
         let bl_bh = p.bl_mvsh
             * (p.bl_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - bl_isometric_torque / p.bl_mmax_nm)));
@@ -2217,12 +2609,12 @@ impl Arm {
         jac[JAC_CC_TL_BY_VELOCITY_SHOULDER] = R::select(
             ph[TL].active,
             R::ZERO,
-            R::splat(p.tl_shoulder_ratio),
+            ::lanes::Scalar::<R>::lift(p.tl_shoulder_ratio),
         );
         jac[JAC_CC_BL_BY_VELOCITY_SHOULDER] = R::select(
             ph[BL].active,
             R::ZERO,
-            R::splat(d.k96),
+            ::lanes::Scalar::<R>::lift(d.k96),
         );
         jac[JAC_ANGLE_ELBOW_BY_VELOCITY_ELBOW] = R::ONE;
         jac[JAC_VELOCITY_SHOULDER_BY_VELOCITY_ELBOW] = -(t239 * t322) - t240 * t328
@@ -2238,12 +2630,12 @@ impl Arm {
         jac[JAC_CC_TL_BY_VELOCITY_ELBOW] = R::select(
             ph[TL].active,
             R::ZERO,
-            R::splat(p.tl_elbow_ratio),
+            ::lanes::Scalar::<R>::lift(p.tl_elbow_ratio),
         );
         jac[JAC_CC_BL_BY_VELOCITY_ELBOW] = R::select(
             ph[BL].active,
             R::ZERO,
-            R::splat(d.k98),
+            ::lanes::Scalar::<R>::lift(d.k98),
         );
         jac[JAC_ANGLE_WRIST_BY_VELOCITY_WRIST] = R::ONE;
         jac[JAC_VELOCITY_SHOULDER_BY_VELOCITY_WRIST] = -(t239 * t329) - t240 * t333
@@ -2356,6 +2748,8 @@ impl Arm {
     )
     where
         f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
     {
         self.time_derivative_inline(t, y, ph, dfdt)
     }
@@ -2371,6 +2765,8 @@ impl Arm {
     )
     where
         f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
     {
         let (p, d) = (&self.p, &self.d);
         let (s1, c1) = y[ANGLE_ELBOW].sin_cos();
@@ -2401,8 +2797,8 @@ impl Arm {
             ph[SE].active, (- (t11 / p.se_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.se_mxsl_per_rad * t11;
         let t13 = p.se_mmax_nm * (se_activation * t12);
-        let t14 = t13.lt(R::splat(d.se_mh_floor));
-        let se_isometric_torque = R::splat(d.se_mh_floor).max(t13);
+        let t14 = t13.lt(::lanes::Scalar::<R>::lift(d.se_mh_floor));
+        let se_isometric_torque = ::lanes::Scalar::<R>::lift(d.se_mh_floor).max(t13);
         let se_bh = p.se_mvsh
             * (p.se_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
@@ -2434,8 +2830,8 @@ impl Arm {
             ph[SF].active, (- (t28 / p.sf_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.sf_mxsl_per_rad * t28;
         let t30 = p.sf_mmax_nm * (sf_activation * t29);
-        let t31 = t30.lt(R::splat(d.sf_mh_floor));
-        let sf_isometric_torque = R::splat(d.sf_mh_floor).max(t30);
+        let t31 = t30.lt(::lanes::Scalar::<R>::lift(d.sf_mh_floor));
+        let sf_isometric_torque = ::lanes::Scalar::<R>::lift(d.sf_mh_floor).max(t30);
         let sf_bh = p.sf_mvsh
             * (p.sf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
@@ -2467,8 +2863,8 @@ impl Arm {
             ph[EE].active, (- (t45 / p.ee_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.ee_mxsl_per_rad * t45;
         let t47 = p.ee_mmax_nm * (ee_activation * t46);
-        let t48 = t47.lt(R::splat(d.ee_mh_floor));
-        let ee_isometric_torque = R::splat(d.ee_mh_floor).max(t47);
+        let t48 = t47.lt(::lanes::Scalar::<R>::lift(d.ee_mh_floor));
+        let ee_isometric_torque = ::lanes::Scalar::<R>::lift(d.ee_mh_floor).max(t47);
         let ee_bh = p.ee_mvsh
             * (p.ee_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
@@ -2500,8 +2896,8 @@ impl Arm {
             ph[EF].active, (- (t62 / p.ef_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.ef_mxsl_per_rad * t62;
         let t64 = p.ef_mmax_nm * (ef_activation * t63);
-        let t65 = t64.lt(R::splat(d.ef_mh_floor));
-        let ef_isometric_torque = R::splat(d.ef_mh_floor).max(t64);
+        let t65 = t64.lt(::lanes::Scalar::<R>::lift(d.ef_mh_floor));
+        let ef_isometric_torque = ::lanes::Scalar::<R>::lift(d.ef_mh_floor).max(t64);
         let ef_bh = p.ef_mvsh
             * (p.ef_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
@@ -2533,8 +2929,8 @@ impl Arm {
             ph[WF].active, (- (t79 / p.wf_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.wf_mxsl_per_rad * t79;
         let t81 = p.wf_mmax_nm * (wf_activation * t80);
-        let t82 = t81.lt(R::splat(d.wf_mh_floor));
-        let wf_isometric_torque = R::splat(d.wf_mh_floor).max(t81);
+        let t82 = t81.lt(::lanes::Scalar::<R>::lift(d.wf_mh_floor));
+        let wf_isometric_torque = ::lanes::Scalar::<R>::lift(d.wf_mh_floor).max(t81);
         let wf_bh = p.wf_mvsh
             * (p.wf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
@@ -2566,8 +2962,8 @@ impl Arm {
             ph[WE].active, (- (t96 / p.we_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.we_mxsl_per_rad * t96;
         let t98 = p.we_mmax_nm * (we_activation * t97);
-        let t99 = t98.lt(R::splat(d.we_mh_floor));
-        let we_isometric_torque = R::splat(d.we_mh_floor).max(t98);
+        let t99 = t98.lt(::lanes::Scalar::<R>::lift(d.we_mh_floor));
+        let we_isometric_torque = ::lanes::Scalar::<R>::lift(d.we_mh_floor).max(t98);
         let we_bh = p.we_mvsh
             * (p.we_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
@@ -2601,8 +2997,8 @@ impl Arm {
             ph[TL].active, (- (t113 / p.tl_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.tl_mxsl_per_rad * t113;
         let t115 = p.tl_mmax_nm * (tl_activation * t114);
-        let t116 = t115.lt(R::splat(d.tl_mh_floor));
-        let tl_isometric_torque = R::splat(d.tl_mh_floor).max(t115);
+        let t116 = t115.lt(::lanes::Scalar::<R>::lift(d.tl_mh_floor));
+        let tl_isometric_torque = ::lanes::Scalar::<R>::lift(d.tl_mh_floor).max(t115);
         let tl_bh = p.tl_mvsh
             * (p.tl_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - tl_isometric_torque / p.tl_mmax_nm)));
@@ -2636,8 +3032,8 @@ impl Arm {
             ph[BL].active, (- (t130 / p.bl_mxsh_rad).powi(2)).exp(), R::ZERO
         ) + p.bl_mxsl_per_rad * t130;
         let t132 = p.bl_mmax_nm * (bl_activation * t131);
-        let t133 = t132.lt(R::splat(d.bl_mh_floor));
-        let bl_isometric_torque = R::splat(d.bl_mh_floor).max(t132);
+        let t133 = t132.lt(::lanes::Scalar::<R>::lift(d.bl_mh_floor));
+        let bl_isometric_torque = ::lanes::Scalar::<R>::lift(d.bl_mh_floor).max(t132);
         let bl_bh = p.bl_mvsh
             * (p.bl_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - bl_isometric_torque / p.bl_mmax_nm)));
@@ -2836,6 +3232,8 @@ impl Arm {
     )
     where
         f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
     {
         let (p, d) = (&self.p, &self.d);
         let t1 = -t;
@@ -2974,6 +3372,8 @@ impl Arm {
     pub fn outputs<R: Real>(&self, t: R, y: &[R; DIM], ph: &Phases<R>) -> Outputs<R>
     where
         f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
     {
         let (p, d) = (&self.p, &self.d);
         let t1 = -t;
@@ -2993,7 +3393,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[SE].active, (- (t2 / p.se_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.se_mxsl_per_rad * t2));
-        let se_isometric_torque = R::splat(d.se_mh_floor).max(t3);
+        let se_isometric_torque = ::lanes::Scalar::<R>::lift(d.se_mh_floor).max(t3);
         let se_bh = p.se_mvsh
             * (p.se_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
@@ -3031,7 +3431,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[SF].active, (- (t9 / p.sf_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.sf_mxsl_per_rad * t9));
-        let sf_isometric_torque = R::splat(d.sf_mh_floor).max(t10);
+        let sf_isometric_torque = ::lanes::Scalar::<R>::lift(d.sf_mh_floor).max(t10);
         let sf_bh = p.sf_mvsh
             * (p.sf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
@@ -3068,7 +3468,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[EE].active, (- (t15 / p.ee_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.ee_mxsl_per_rad * t15));
-        let ee_isometric_torque = R::splat(d.ee_mh_floor).max(t16);
+        let ee_isometric_torque = ::lanes::Scalar::<R>::lift(d.ee_mh_floor).max(t16);
         let ee_bh = p.ee_mvsh
             * (p.ee_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
@@ -3106,7 +3506,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[EF].active, (- (t22 / p.ef_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.ef_mxsl_per_rad * t22));
-        let ef_isometric_torque = R::splat(d.ef_mh_floor).max(t23);
+        let ef_isometric_torque = ::lanes::Scalar::<R>::lift(d.ef_mh_floor).max(t23);
         let ef_bh = p.ef_mvsh
             * (p.ef_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
@@ -3143,7 +3543,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[WF].active, (- (t28 / p.wf_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.wf_mxsl_per_rad * t28));
-        let wf_isometric_torque = R::splat(d.wf_mh_floor).max(t29);
+        let wf_isometric_torque = ::lanes::Scalar::<R>::lift(d.wf_mh_floor).max(t29);
         let wf_bh = p.wf_mvsh
             * (p.wf_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
@@ -3181,7 +3581,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[WE].active, (- (t35 / p.we_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.we_mxsl_per_rad * t35));
-        let we_isometric_torque = R::splat(d.we_mh_floor).max(t36);
+        let we_isometric_torque = ::lanes::Scalar::<R>::lift(d.we_mh_floor).max(t36);
         let we_bh = p.we_mvsh
             * (p.we_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
@@ -3222,7 +3622,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[TL].active, (- (t41 / p.tl_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.tl_mxsl_per_rad * t41));
-        let tl_isometric_torque = R::splat(d.tl_mh_floor).max(t42);
+        let tl_isometric_torque = ::lanes::Scalar::<R>::lift(d.tl_mh_floor).max(t42);
         let tl_bh = p.tl_mvsh
             * (p.tl_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - tl_isometric_torque / p.tl_mmax_nm)));
@@ -3264,7 +3664,7 @@ impl Arm {
                 * (::lanes::branch!(
                     ph[BL].active, (- (t48 / p.bl_mxsh_rad).powi(2)).exp(), R::ZERO
                 ) + p.bl_mxsl_per_rad * t48));
-        let bl_isometric_torque = R::splat(d.bl_mh_floor).max(t49);
+        let bl_isometric_torque = ::lanes::Scalar::<R>::lift(d.bl_mh_floor).max(t49);
         let bl_bh = p.bl_mvsh
             * (p.bl_mvvm_rad_s
                 * (1.0 - p.mver * (1.0 - bl_isometric_torque / p.bl_mmax_nm)));
@@ -3365,6 +3765,8 @@ impl Arm {
     pub fn energy<R: Real>(&self, y: &[R; DIM]) -> (R, R)
     where
         f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
     {
         let (p, d) = (&self.p, &self.d);
         let t1 = y[VELOCITY_SHOULDER] + y[VELOCITY_ELBOW];

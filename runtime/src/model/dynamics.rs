@@ -267,11 +267,64 @@ where
     }
 }
 
+/// One direction of a parameter of the equations: field `param` of the generated
+/// `Params` (in the order of its `PARAM_NAMES`) moves by `scale` per unit along
+/// `direction`. A spec number that feeds several fields (or a field in other units) is
+/// one seed per field, with d field / d number as the scale.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParamSeed {
+    pub param: usize,
+    pub direction: usize,
+    pub scale: f64,
+}
+
+/// Equations over dual numbers whose parameters carry derivatives along `P` directions
+/// ([`DualDynamics::seeded`]): f, ∂f/∂y, ∂f/∂t and the muscle torques, as the methods of
+/// [`DualDynamics`] of the same names, with ∂/∂parameter in the derivative parts too.
+pub trait DualEquations<const P: usize>: Clone + std::fmt::Debug {
+    fn rhs_dual(&self, t: f64, y: &[Dual<P>], phases: &[MusclePhase<Dual<P>>], dy: &mut [Dual<P>]);
+    fn jacobian_dual(
+        &self,
+        t: f64,
+        y: &[Dual<P>],
+        phases: &[MusclePhase<Dual<P>>],
+        jac: &mut [Dual<P>],
+    );
+    fn time_derivative_dual(
+        &self,
+        t: f64,
+        y: &[Dual<P>],
+        phases: &[MusclePhase<Dual<P>>],
+        dfdt: &mut [Dual<P>],
+    );
+    fn muscle_torques_dual(
+        &self,
+        t: f64,
+        y: &[Dual<P>],
+        phases: &[MusclePhase<Dual<P>>],
+        torque_nm: &mut [Dual<P>],
+    );
+}
+
 /// Equations of motion that can also be evaluated over dual numbers carrying
 /// derivatives along `P` directions (of the state, and through the muscle phases, of
-/// schedule times): what a throw's gradient needs. The generated arm provides them,
-/// with the values bitwise its `f64` functions'; the hand-written reference does not.
+/// schedule times; with [`DualDynamics::seeded`], of their own parameters): what a
+/// throw's gradient needs. The generated arm provides them, with the values bitwise its
+/// `f64` functions'; the hand-written reference does not.
 pub trait DualDynamics: ArmDynamics + Sized {
+    /// These equations with parameters over dual numbers (the generated `Arm<Dual<P>>`).
+    type Seeded<const P: usize>: DualEquations<P>;
+    /// The equations' parameters (the generated `Params`, in SI units), in the order of
+    /// [`DualDynamics::param_names`].
+    fn param_values(&self) -> Vec<f64>;
+    /// The parameters these equations would have for another model of their structure,
+    /// as [`DualDynamics::param_values`].
+    fn param_values_of(&self, model: &Model) -> Vec<f64>;
+    /// The names of the generated `Params` fields (`se_mmax_nm`).
+    fn param_names(&self) -> &'static [&'static str];
+    /// These equations with each parameter a dual number: its value, and along each
+    /// seed's direction the seed's scale.
+    fn seeded<const P: usize>(&self, seeds: &[ParamSeed]) -> Self::Seeded<P>;
     /// f over dual numbers.
     fn rhs_dual<const P: usize>(
         &self,
@@ -326,13 +379,17 @@ pub trait DualDynamics: ArmDynamics + Sized {
 /// respect to `P` schedule times ([`crate::model::schedule::pieces_over`]): the system a
 /// throw's gradient integrates with `rosenbrock::Rosenbrock::integrate_sensitivities`.
 #[derive(Debug, Clone)]
-pub struct DualArmSystem<D, const P: usize> {
+pub struct DualArmSystem<D: DualDynamics, const P: usize> {
     /// The same system with the values of the pieces: what the step control sees.
     pub plain: ArmSystem<D>,
     pieces: Vec<Piece<Dual<P>>>,
     /// Derivatives to add to the state on entering the first piece, after its resets:
     /// (direction, ∂y/∂p per component), the jump of a breakpoint at the start.
     start_jump: Vec<(usize, Vec<f64>)>,
+    /// The equations with parameters that carry derivatives, when some direction is a
+    /// parameter's ([`DualArmSystem::seed_params`]); else `plain`'s, whose parameters are
+    /// constants (cheaper: `f64 · Dual` rather than `Dual · Dual`).
+    seeded: Option<D::Seeded<P>>,
 }
 
 impl<D: DualDynamics, const P: usize> DualArmSystem<D, P> {
@@ -343,7 +400,14 @@ impl<D: DualDynamics, const P: usize> DualArmSystem<D, P> {
             plain: ArmSystem::new(model, dynamics, values),
             pieces,
             start_jump: Vec::new(),
+            seeded: None,
         }
+    }
+
+    /// Differentiates along `seeds` too: directions in which parameters of the
+    /// equations move (none: the parameters stay constants).
+    pub fn seed_params(&mut self, seeds: &[ParamSeed]) {
+        self.seeded = (!seeds.is_empty()).then(|| self.plain.dynamics.seeded(seeds));
     }
 
     /// Adds `dy` to the derivatives of direction `k` on entering the first piece (after
@@ -363,19 +427,47 @@ impl<D: DualDynamics, const P: usize> DualArmSystem<D, P> {
 
     /// f over dual numbers in the current piece.
     pub fn rhs_dual(&self, t: f64, y: &[Dual<P>], dy: &mut [Dual<P>]) {
-        self.plain.dynamics.rhs_dual(t, y, self.phases(), dy)
+        match &self.seeded {
+            Some(e) => e.rhs_dual(t, y, self.phases(), dy),
+            None => self.plain.dynamics.rhs_dual(t, y, self.phases(), dy),
+        }
     }
 
     /// ∂f/∂y over dual numbers in the current piece, column-major.
     pub fn jacobian_dual(&self, t: f64, y: &[Dual<P>], jac: &mut [Dual<P>]) {
-        self.plain.dynamics.jacobian_dual(t, y, self.phases(), jac)
+        match &self.seeded {
+            Some(e) => e.jacobian_dual(t, y, self.phases(), jac),
+            None => self.plain.dynamics.jacobian_dual(t, y, self.phases(), jac),
+        }
     }
 
     /// ∂f/∂t over dual numbers in the current piece.
     pub fn time_derivative_dual(&self, t: f64, y: &[Dual<P>], dfdt: &mut [Dual<P>]) {
-        self.plain
-            .dynamics
-            .time_derivative_dual(t, y, self.phases(), dfdt)
+        match &self.seeded {
+            Some(e) => e.time_derivative_dual(t, y, self.phases(), dfdt),
+            None => self
+                .plain
+                .dynamics
+                .time_derivative_dual(t, y, self.phases(), dfdt),
+        }
+    }
+
+    /// Each muscle's SEC + PEC torque (N·m) over dual numbers at `t` in the piece whose
+    /// dual phases are `phases`.
+    pub fn muscle_torques_dual(
+        &self,
+        t: f64,
+        y: &[Dual<P>],
+        phases: &[MusclePhase<Dual<P>>],
+        torque_nm: &mut [Dual<P>],
+    ) {
+        match &self.seeded {
+            Some(e) => e.muscle_torques_dual(t, y, phases, torque_nm),
+            None => self
+                .plain
+                .dynamics
+                .muscle_torques_dual(t, y, phases, torque_nm),
+        }
     }
 
     /// ∂τ/∂p of breakpoint `k` (the start of piece k + 1), s per s.
@@ -417,7 +509,7 @@ fn piece_values<const P: usize>(p: &Piece<Dual<P>>) -> Piece {
     }
 }
 
-impl<D: ArmDynamics, const P: usize> rosenbrock::System for DualArmSystem<D, P> {
+impl<D: DualDynamics, const P: usize> rosenbrock::System for DualArmSystem<D, P> {
     fn dim(&self) -> usize {
         self.plain.dim()
     }

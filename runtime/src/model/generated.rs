@@ -37,7 +37,68 @@ macro_rules! generated_model {
                 v.try_into().expect("a slice of the compiled arm's size")
             }
 
+            impl<const P: usize> crate::model::dynamics::DualEquations<P> for Arm<lanes::Dual<P>> {
+                fn rhs_dual(
+                    &self,
+                    t: f64,
+                    y: &[lanes::Dual<P>],
+                    ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
+                    dy: &mut [lanes::Dual<P>],
+                ) {
+                    Arm::rhs(self, lanes::Dual::constant(t), sized(y), sized(ph), sized_mut(dy))
+                }
+                fn jacobian_dual(
+                    &self,
+                    t: f64,
+                    y: &[lanes::Dual<P>],
+                    ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
+                    jac: &mut [lanes::Dual<P>],
+                ) {
+                    Arm::jacobian(self, lanes::Dual::constant(t), sized(y), sized(ph), sized_mut(jac))
+                }
+                fn time_derivative_dual(
+                    &self,
+                    t: f64,
+                    y: &[lanes::Dual<P>],
+                    ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
+                    dfdt: &mut [lanes::Dual<P>],
+                ) {
+                    Arm::time_derivative(self, lanes::Dual::constant(t), sized(y), sized(ph), sized_mut(dfdt))
+                }
+                fn muscle_torques_dual(
+                    &self,
+                    t: f64,
+                    y: &[lanes::Dual<P>],
+                    ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
+                    torque_nm: &mut [lanes::Dual<P>],
+                ) {
+                    Arm::muscle_torques(self, lanes::Dual::constant(t), sized(y), sized(ph), sized_mut(torque_nm))
+                }
+            }
+
             impl crate::model::dynamics::DualDynamics for Arm {
+                type Seeded<const P: usize> = Arm<lanes::Dual<P>>;
+                fn param_values(&self) -> Vec<f64> {
+                    self.params().values().to_vec()
+                }
+                fn param_values_of(&self, m: &model_spec::Model) -> Vec<f64> {
+                    Params::from_model(m).values().to_vec()
+                }
+                fn param_names(&self) -> &'static [&'static str] {
+                    &PARAM_NAMES
+                }
+                fn seeded<const P: usize>(
+                    &self,
+                    seeds: &[crate::model::dynamics::ParamSeed],
+                ) -> Arm<lanes::Dual<P>> {
+                    Arm::new(self.params().map(|k, x| {
+                        let mut d = lanes::Dual::constant(x);
+                        for s in seeds.iter().filter(|s| s.param == k) {
+                            d.eps[s.direction] += s.scale;
+                        }
+                        d
+                    }))
+                }
                 fn rhs_dual<const P: usize>(
                     &self,
                     t: f64,

@@ -16,16 +16,23 @@
 //! differentiated solve takes its own steps; the throw reported beside the gradient is
 //! the plain one ([`crate::simulate::throw::simulate`]), run as well.
 //!
-//! Up to [`MAX_DIRECTIONS`] times are differentiated in one solve (dual numbers of 4, 9
-//! or 16 directions, the smallest that fits); more take one solve per 16.
+//! A number of the spec (`--wrt muscles.SE.mmax_nm`, [`SpecNumber`]) is one more
+//! direction: the generated parameters it moves are seeded as dual numbers
+//! ([`DualDynamics::seeded`]), so ∂f/∂p and its Jacobian's derivative come from the same
+//! generated code, and the sensitivities carry it as they carry a time.
+//!
+//! Up to [`MAX_DIRECTIONS`] directions are differentiated in one solve (dual numbers of
+//! 4, 9 or 16 directions, the smallest that fits); more take one solve per 16.
+
+use std::path::Path;
 
 use lanes::{Dual, Real};
-use model_spec::{LimitsJudged, Model};
+use model_spec::{ArmSpec, LimitsJudged, Model};
 use rosenbrock::{Rosenbrock, SensitivityControl};
 use serde::Serialize;
 
 use crate::model::dynamics::{
-    hold_locked, initial_state, piece_at, reset_cc_over, DualArmSystem, DualDynamics,
+    hold_locked, initial_state, piece_at, reset_cc_over, DualArmSystem, DualDynamics, ParamSeed,
 };
 use crate::model::kinematics::{projectile_range_gradient, Chain};
 use crate::model::schedule::{pieces_over, MusclePhase, Schedule, TimedActivation};
@@ -44,6 +51,193 @@ pub const MAX_DIRECTIONS: usize = 16;
 /// 3.6e-4 (relative) from the converged one with 10 ms and 8.1e-4 with 1 ms; with the
 /// values alone choosing the steps, d range/d EE.on_s came out −1042 m/s against +30.3.
 pub const TIME_SCALE_S: f64 = 0.01;
+
+/// A typical change of a spec number as a fraction of its value, the parameter scale of
+/// its derivatives' error in the step control, as [`TIME_SCALE_S`] is a time's: 1 %, the
+/// smallest of the thesis's levels in Chapter 5 (±1 to 15 %).
+pub const SPEC_SCALE_FRACTION: f64 = 0.01;
+
+/// A number of the spec the range is differentiated with respect to (`--wrt PATH`), and
+/// the parameters of the equations it moves ([`spec_number`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpecNumber {
+    /// As `--set` names it: `muscles.SE.mmax_nm`.
+    pub path: String,
+    /// Its value in the spec, in the spec's unit (`sexm_deg` in degrees).
+    pub value: f64,
+    /// (field of the generated `Params`, d field / d number): a number in degrees moves
+    /// its radian field by π/180.
+    pub moves: Vec<(usize, f64)>,
+}
+
+/// d range / d number for one [`SpecNumber`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SpecDerivative {
+    /// As given: `muscles.SE.mmax_nm`.
+    pub path: String,
+    /// Its value in the spec.
+    pub value: f64,
+    /// d range_m / d number (m per the number's unit); `None` where the plain throw
+    /// releases at another sample than the differentiated solve.
+    pub d_range: Option<f64>,
+    /// d range_m / d number of the release sample the differentiated solve chose. Not in
+    /// the `--json` output.
+    #[serde(skip)]
+    pub d_range_followed: f64,
+}
+
+/// What a throw's gradient holds fixed outside the equations of motion, as named
+/// groups of numbers: a spec number that changes any of them cannot be differentiated
+/// by seeding the equations' parameters alone.
+fn held_fixed(m: &Model) -> Vec<(&'static str, Vec<f64>)> {
+    let chain = Chain::from_model(m);
+    let mut geometry = chain.length_m.clone();
+    geometry.extend([chain.ball_m, chain.gravity_m_s2, m.shoulder_joint as f64]);
+    geometry.push(m.landing_plane_below_shoulder_m);
+    let angle_limits = m
+        .segments
+        .iter()
+        .flat_map(|s| [s.joint.min_angle_rad, s.joint.max_angle_rad])
+        .collect();
+    let frames = m
+        .muscles
+        .iter()
+        .flat_map(|mu| {
+            let mut v = vec![mu.joint as f64, mu.action_sign()];
+            v.extend(mu.crossings.iter().flat_map(|c| [c.joint as f64, c.ratio]));
+            v
+        })
+        .collect();
+    let schedule = m
+        .schedule
+        .iter()
+        .flat_map(|acts| {
+            acts.iter()
+                .flat_map(|a| [a.on_s, a.off_s.unwrap_or(f64::INFINITY), a.level])
+        })
+        .collect();
+    vec![
+        ("the initial state", initial_state(m)),
+        (
+            "the release's kinematics (segment lengths, ball, gravity, landing plane)",
+            geometry,
+        ),
+        ("the joint angle limits", angle_limits),
+        (
+            "the muscle torque limits",
+            m.muscles.iter().map(|mu| mu.torque_limit_nm).collect(),
+        ),
+        ("the joints the muscles cross and their ratios", frames),
+        (
+            "the activation's time constants",
+            vec![
+                m.rise_time_constant_s,
+                m.decay_time_constant_s,
+                m.regularisation.passive_below_activation,
+            ],
+        ),
+        ("the schedule", schedule),
+        (
+            "the sampling and the end of the throw",
+            vec![m.sample_interval_s, m.end_time_s],
+        ),
+    ]
+}
+
+/// The spec number at `path` (as `--set` names it) as a direction of the equations'
+/// parameters: which generated `Params` fields it moves and by how much per unit, read
+/// from the models of `spec` with the number moved one and two steps (the conversion from
+/// spec to `Params` is linear, units and all; checked). Refused, with the reason, when the
+/// number is not one, when it also changes what the gradient holds fixed outside the
+/// equations (the initial state, the release's kinematics, the limits, the schedule:
+/// `held_fixed`), or when it moves no parameter. `file` names the spec in messages.
+pub fn spec_number<D: DualDynamics>(
+    spec: &ArmSpec,
+    file: &Path,
+    dynamics: &D,
+    path: &str,
+) -> Result<SpecNumber, WrtError> {
+    let why = |reason: String| WrtError {
+        path: path.to_string(),
+        reason,
+    };
+    let value = model_spec::get_number(spec, path).map_err(|e| why(e.reason))?;
+    let at = |x: f64| -> Result<Model, WrtError> {
+        let mut s = spec.clone();
+        model_spec::apply_override(&mut s, &format!("{path}={x:?}"))
+            .map_err(|e| why(e.to_string()))?;
+        model_spec::check(&s, file).map_err(|e| why(e.to_string()))
+    };
+    let base = at(value)?;
+    // A step small against the value and large against its rounding; away from a bound
+    // (a value of 0 that must stay non-negative) by stepping up first.
+    let h = 1e-3 * value.abs().max(1.0);
+    let (one, two, h) = match (at(value + h), at(value + 2.0 * h)) {
+        (Ok(a), Ok(b)) => (a, b, h),
+        _ => (at(value - h)?, at(value - 2.0 * h)?, -h),
+    };
+    let fixed = held_fixed(&base);
+    for (model, _) in [(&one, 1), (&two, 2)] {
+        for ((what, a), (_, b)) in fixed.iter().zip(held_fixed(model)) {
+            if *a != b {
+                return Err(why(format!(
+                    "it also changes {what}, which the gradient holds fixed: only a number \
+                     that enters the equations of motion alone can be differentiated"
+                )));
+            }
+        }
+    }
+    let p0 = dynamics.param_values_of(&base);
+    let p1 = dynamics.param_values_of(&one);
+    let p2 = dynamics.param_values_of(&two);
+    let names = dynamics.param_names();
+    let mut moves = Vec::new();
+    for k in 0..p0.len() {
+        let (d1, d2) = (p1[k] - p0[k], p2[k] - p1[k]);
+        if d1 == 0.0 && d2 == 0.0 {
+            continue;
+        }
+        if (d2 - d1).abs() > 1e-9 * d1.abs().max(d2.abs()) {
+            return Err(why(format!(
+                "the equations' parameter {} is not linear in it",
+                names[k]
+            )));
+        }
+        moves.push((k, d1 / h));
+    }
+    if moves.is_empty() {
+        return Err(why("it moves none of the equations' parameters".into()));
+    }
+    Ok(SpecNumber {
+        path: path.to_string(),
+        value,
+        moves,
+    })
+}
+
+/// Why a spec number cannot be a direction of the gradient (`--wrt PATH`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct WrtError {
+    /// As given.
+    pub path: String,
+    /// Why, e.g. `no field foo` or `it also changes the initial state, …`.
+    pub reason: String,
+}
+
+impl std::fmt::Display for WrtError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "--wrt {}: {}", self.path, self.reason)
+    }
+}
+
+impl std::error::Error for WrtError {}
+
+/// One direction of a differentiated solve: a schedule time, or a spec number.
+#[derive(Debug, Clone, Copy)]
+enum Direction<'a> {
+    Time(ScheduleTime),
+    Spec(&'a SpecNumber),
+}
 
 /// How the differentiated solve chooses its steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -168,7 +362,8 @@ pub struct LimitMargin {
     pub margin: f64,
     /// The sample where it is smallest (s).
     pub at_s: f64,
-    /// d margin / d time at that sample, one per time of [`schedule_times`] (unit per s).
+    /// d margin / d time at that sample, one per time of [`schedule_times`] (unit per s),
+    /// then d margin / d number per spec number asked for (`--wrt`).
     pub gradient: Vec<f64>,
 }
 
@@ -179,6 +374,8 @@ pub struct ThrowGradient {
     pub throw: Throw,
     /// One per time of [`schedule_times`], in that order.
     pub times: Vec<TimeDerivative>,
+    /// One per spec number asked for (`--wrt`), in that order.
+    pub wrt: Vec<SpecDerivative>,
     /// One per Table M3 limit: each joint's two angle limits (proximal to distal), then
     /// each muscle's torque limit. From the (first) differentiated solve's samples.
     pub margins: Vec<LimitMargin>,
@@ -221,9 +418,10 @@ pub fn simulate_with_gradient<D: DualDynamics + Clone>(
     schedule: &Schedule,
     solver: &Rosenbrock,
     steps: GradientSteps,
+    wrt: &[SpecNumber],
 ) -> Result<ThrowGradient, ThrowError> {
     let throw = simulate(model, dynamics.clone(), schedule, solver, Detail::Summary)?;
-    gradient_of(model, dynamics, schedule, solver, steps, throw)
+    gradient_of(model, dynamics, schedule, solver, steps, wrt, throw)
 }
 
 /// [`simulate_with_gradient`] for a plain throw already simulated: `throw` must be
@@ -235,15 +433,21 @@ pub fn gradient_of<D: DualDynamics + Clone>(
     schedule: &Schedule,
     solver: &Rosenbrock,
     steps: GradientSteps,
+    wrt: &[SpecNumber],
     throw: Throw,
 ) -> Result<ThrowGradient, ThrowError> {
     let params = schedule_times(schedule);
-    let mut d_range: Vec<Option<f64>> = Vec::with_capacity(params.len());
-    let mut followed: Vec<f64> = Vec::with_capacity(params.len());
+    let directions: Vec<Direction> = params
+        .iter()
+        .map(|&t| Direction::Time(t))
+        .chain(wrt.iter().map(Direction::Spec))
+        .collect();
+    let mut d_range: Vec<Option<f64>> = Vec::with_capacity(directions.len());
+    let mut followed: Vec<f64> = Vec::with_capacity(directions.len());
     let mut work = crate::simulate::throw::Work::default();
     let mut solves = 0;
     let mut margins: Vec<LimitMargin> = Vec::new();
-    for chunk in params.chunks(MAX_DIRECTIONS) {
+    for chunk in directions.chunks(MAX_DIRECTIONS) {
         // Dual numbers of 4, 9 or 16 directions: the thesis's nine times fill the middle one.
         let c = match chunk.len() {
             1..=4 => chunk_gradient::<D, 4>(model, &dynamics, schedule, chunk, solver, steps)?,
@@ -267,9 +471,9 @@ pub fn gradient_of<D: DualDynamics + Clone>(
     }
     let times = params
         .iter()
-        .zip(d_range)
-        .zip(followed)
-        .map(|((t, d), followed)| {
+        .zip(&d_range)
+        .zip(&followed)
+        .map(|((t, &d), &followed)| {
             let why_not = not_differentiable(t, schedule, model.end_time_s).or(match d {
                 None => Some("the release moves to another sample within the tolerance"),
                 Some(_) => None,
@@ -284,36 +488,51 @@ pub fn gradient_of<D: DualDynamics + Clone>(
             }
         })
         .collect();
+    let wrt = wrt
+        .iter()
+        .zip(&d_range[params.len()..])
+        .zip(&followed[params.len()..])
+        .map(|((n, &d), &followed)| SpecDerivative {
+            path: n.path.clone(),
+            value: n.value,
+            d_range: d,
+            d_range_followed: followed,
+        })
+        .collect();
     Ok(ThrowGradient {
         throw,
         times,
+        wrt,
         margins,
         solves,
         work,
     })
 }
 
-/// What one differentiated solve gives for the times of its chunk.
+/// What one differentiated solve gives for the directions of its chunk.
 struct Chunk {
     /// Its release sample.
     release_sample: usize,
-    /// d range / d time, per time of the chunk (m/s).
+    /// d range / d direction, per direction of the chunk.
     d_range: Vec<f64>,
     work: crate::simulate::throw::Work,
-    /// The limits' margins, with their derivatives per time of the chunk.
+    /// The limits' margins, with their derivatives per direction of the chunk.
     margins: Vec<LimitMargin>,
 }
 
-/// The differentiated solve for the times of `chunk` (at most `P`).
+/// The differentiated solve for the directions of `chunk` (at most `P`).
 fn chunk_gradient<D: DualDynamics + Clone, const P: usize>(
     model: &Model,
     dynamics: &D,
     schedule: &Schedule,
-    chunk: &[ScheduleTime],
+    chunk: &[Direction],
     solver: &Rosenbrock,
     steps: GradientSteps,
 ) -> Result<Chunk, ThrowError> {
-    let seed = |t: ScheduleTime, x: f64| match chunk.iter().position(|p| *p == t) {
+    let seed = |t: ScheduleTime, x: f64| match chunk
+        .iter()
+        .position(|p| matches!(p, Direction::Time(q) if *q == t))
+    {
         Some(k) => Dual::<P>::variable(x, k),
         None => Dual::constant(x),
     };
@@ -338,28 +557,52 @@ fn chunk_gradient<D: DualDynamics + Clone, const P: usize>(
                 .collect()
         })
         .collect();
-    let control =
-        match steps {
-            GradientSteps::Controlled => SensitivityControl::Included {
-                parameter_scale: std::array::from_fn(|k| {
-                    if k < chunk.len() {
-                        TIME_SCALE_S
-                    } else {
-                        0.0
-                    }
-                }),
-            },
-            GradientSteps::ValuesOnly => SensitivityControl::ValuesOnly,
-        };
+    let param_seeds: Vec<ParamSeed> = chunk
+        .iter()
+        .enumerate()
+        .flat_map(|(direction, d)| match d {
+            Direction::Spec(n) => n
+                .moves
+                .iter()
+                .map(|&(param, scale)| ParamSeed {
+                    param,
+                    direction,
+                    scale,
+                })
+                .collect(),
+            Direction::Time(_) => Vec::new(),
+        })
+        .collect();
+    let control = match steps {
+        GradientSteps::Controlled => SensitivityControl::Included {
+            parameter_scale: std::array::from_fn(|k| match chunk.get(k) {
+                Some(Direction::Time(_)) => TIME_SCALE_S,
+                // 1 % of the value, or of one unit where the value is 0.
+                Some(Direction::Spec(n)) if n.value != 0.0 => SPEC_SCALE_FRACTION * n.value.abs(),
+                Some(Direction::Spec(_)) => SPEC_SCALE_FRACTION,
+                None => 0.0,
+            }),
+        },
+        GradientSteps::ValuesOnly => SensitivityControl::ValuesOnly,
+    };
     // Directions of first onsets at t = 0, and their muscles.
     let at_start: Vec<(usize, usize)> = chunk
         .iter()
         .enumerate()
-        .filter(|(_, t)| is_onset_at_start(t, schedule))
-        .map(|(k, t)| (k, t.muscle))
+        .filter_map(|(k, d)| match d {
+            Direction::Time(t) if is_onset_at_start(t, schedule) => Some((k, t.muscle)),
+            _ => None,
+        })
         .collect();
-    let (throw, d, mut margins) =
-        differentiated_throw(model, dynamics.clone(), &timed, &at_start, solver, control)?;
+    let (throw, d, mut margins) = differentiated_throw(
+        model,
+        dynamics.clone(),
+        &timed,
+        &param_seeds,
+        &at_start,
+        solver,
+        control,
+    )?;
     for m in &mut margins {
         m.gradient.truncate(chunk.len());
     }
@@ -373,11 +616,13 @@ fn chunk_gradient<D: DualDynamics + Clone, const P: usize>(
 
 /// One differentiated solve: the throw, judged on the values, d range / d p along the `P`
 /// seeded directions at its release sample, and the limits' margins with theirs.
-/// `at_start`: (direction, muscle) of first onsets at t = 0 ([`initial_jump`]).
+/// `param_seeds`: the directions of the equations' parameters; `at_start`: (direction,
+/// muscle) of first onsets at t = 0 ([`initial_jump`]).
 fn differentiated_throw<D: DualDynamics, const P: usize>(
     model: &Model,
     dynamics: D,
     timed: &[Vec<TimedActivation<Dual<P>>>],
+    param_seeds: &[ParamSeed],
     at_start: &[(usize, usize)],
     solver: &Rosenbrock,
     control: SensitivityControl<P>,
@@ -392,6 +637,7 @@ fn differentiated_throw<D: DualDynamics, const P: usize>(
     let times = sample_times(model, 1);
     let dim = dynamics.dim();
     let mut system = DualArmSystem::new(model, dynamics, pieces);
+    system.seed_params(param_seeds);
     let y0 = initial_state(model);
     let mut y: Vec<Dual<P>> = y0.iter().map(|&x| Dual::constant(x)).collect();
     for &(k, muscle) in at_start {
@@ -537,7 +783,7 @@ fn limit_margins<D: DualDynamics, const P: usize>(
     let mut torques = vec![Dual::<P>::default(); judged * nm];
     for k in 0..judged {
         let phases = &system.dual_pieces()[piece_at(plain, times[k])].muscles;
-        system.plain.dynamics.muscle_torques_dual(
+        system.muscle_torques_dual(
             times[k],
             &samples[k * dim..(k + 1) * dim],
             phases,

@@ -769,6 +769,7 @@ impl sqp::Problem for GradientArm<'_> {
             &model.schedule,
             &self.problem.solver,
             GradientSteps::Controlled,
+            &[],
             th,
         );
         self.cost.gradient_s += started.elapsed().as_secs_f64();

@@ -11,10 +11,13 @@
 //!   constraints, for an objective that also returns exact gradients (the throw's, from
 //!   [`crate::simulate::gradient`]);
 //! - [`cma_es`]: an ask/tell CMA-ES, a global option whose populations the arm
-//!   evaluates in SIMD lanes.
+//!   evaluates in SIMD lanes;
+//! - [`envelope`]: how the optimum's range moves with a spec number, by the envelope
+//!   theorem at the optimum (`optimize --wrt`).
 
 pub mod arm;
 pub mod cma_es;
+pub mod envelope;
 pub mod nelder_mead;
 pub mod qp;
 pub mod sqp;
