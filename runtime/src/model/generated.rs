@@ -37,6 +37,36 @@ macro_rules! generated_model {
                 v.try_into().expect("a slice of the compiled arm's size")
             }
 
+            // f, ∂f/∂y and ∂f/∂t over dual numbers as kernels compiled at the running
+            // CPU's instruction-set level (`lanes::Isa::run` of the `…_inline`
+            // functions), as the lanes' are: the derivative parts are loops of P.
+            macro_rules! dual_kernel {
+                ($kernel:ident, $inline:ident, $len:expr) => {
+                    struct $kernel<'a, S, const P: usize> {
+                        arm: &'a Arm<S>,
+                        t: lanes::Dual<P>,
+                        y: &'a [lanes::Dual<P>; DIM],
+                        ph: &'a Phases<lanes::Dual<P>>,
+                        out: &'a mut [lanes::Dual<P>; $len],
+                    }
+                    impl<S, const P: usize> lanes::Kernel for $kernel<'_, S, P>
+                    where
+                        S: lanes::Real<Bool = bool> + lanes::Scalar<lanes::Dual<P>>,
+                        f64: lanes::Scalar<S>,
+                        lanes::Dual<P>: lanes::Over<S>,
+                    {
+                        type Output = ();
+                        #[inline(always)]
+                        fn run(self) {
+                            self.arm.$inline::<lanes::Dual<P>>(self.t, self.y, self.ph, self.out)
+                        }
+                    }
+                };
+            }
+            dual_kernel!(DualRhs, rhs_inline, DIM);
+            dual_kernel!(DualJacobian, jacobian_inline, DIM * DIM);
+            dual_kernel!(DualTimeDerivative, time_derivative_inline, DIM);
+
             impl<const P: usize> crate::model::dynamics::DualEquations<P> for Arm<lanes::Dual<P>> {
                 fn rhs_dual(
                     &self,
@@ -45,7 +75,13 @@ macro_rules! generated_model {
                     ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
                     dy: &mut [lanes::Dual<P>],
                 ) {
-                    Arm::rhs(self, lanes::Dual::constant(t), sized(y), sized(ph), sized_mut(dy))
+                    lanes::Isa::current().run(DualRhs {
+                        arm: self,
+                        t: lanes::Dual::constant(t),
+                        y: sized(y),
+                        ph: sized(ph),
+                        out: sized_mut(dy),
+                    })
                 }
                 fn jacobian_dual(
                     &self,
@@ -54,7 +90,13 @@ macro_rules! generated_model {
                     ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
                     jac: &mut [lanes::Dual<P>],
                 ) {
-                    Arm::jacobian(self, lanes::Dual::constant(t), sized(y), sized(ph), sized_mut(jac))
+                    lanes::Isa::current().run(DualJacobian {
+                        arm: self,
+                        t: lanes::Dual::constant(t),
+                        y: sized(y),
+                        ph: sized(ph),
+                        out: sized_mut(jac),
+                    })
                 }
                 fn time_derivative_dual(
                     &self,
@@ -63,7 +105,13 @@ macro_rules! generated_model {
                     ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
                     dfdt: &mut [lanes::Dual<P>],
                 ) {
-                    Arm::time_derivative(self, lanes::Dual::constant(t), sized(y), sized(ph), sized_mut(dfdt))
+                    lanes::Isa::current().run(DualTimeDerivative {
+                        arm: self,
+                        t: lanes::Dual::constant(t),
+                        y: sized(y),
+                        ph: sized(ph),
+                        out: sized_mut(dfdt),
+                    })
                 }
                 fn muscle_torques_dual(
                     &self,
@@ -106,7 +154,13 @@ macro_rules! generated_model {
                     ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
                     dy: &mut [lanes::Dual<P>],
                 ) {
-                    Arm::rhs(self, lanes::Dual::constant(t), sized(y), sized(ph), sized_mut(dy))
+                    lanes::Isa::current().run(DualRhs {
+                        arm: self,
+                        t: lanes::Dual::constant(t),
+                        y: sized(y),
+                        ph: sized(ph),
+                        out: sized_mut(dy),
+                    })
                 }
                 fn jacobian_dual<const P: usize>(
                     &self,
@@ -115,7 +169,13 @@ macro_rules! generated_model {
                     ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
                     jac: &mut [lanes::Dual<P>],
                 ) {
-                    Arm::jacobian(self, lanes::Dual::constant(t), sized(y), sized(ph), sized_mut(jac))
+                    lanes::Isa::current().run(DualJacobian {
+                        arm: self,
+                        t: lanes::Dual::constant(t),
+                        y: sized(y),
+                        ph: sized(ph),
+                        out: sized_mut(jac),
+                    })
                 }
                 fn time_derivative_dual<const P: usize>(
                     &self,
@@ -124,7 +184,13 @@ macro_rules! generated_model {
                     ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
                     dfdt: &mut [lanes::Dual<P>],
                 ) {
-                    Arm::time_derivative(self, lanes::Dual::constant(t), sized(y), sized(ph), sized_mut(dfdt))
+                    lanes::Isa::current().run(DualTimeDerivative {
+                        arm: self,
+                        t: lanes::Dual::constant(t),
+                        y: sized(y),
+                        ph: sized(ph),
+                        out: sized_mut(dfdt),
+                    })
                 }
                 fn muscle_torques_dual<const P: usize>(
                     &self,
