@@ -587,11 +587,11 @@ impl Body<'_> {
     /// function's argument, a branch's value): a constant is made an `S`.
     fn shared_operand(&self, id: Id) -> TokenStream {
         match self.a.constant(id) {
-            Some(c) if !self.bound.contains_key(&id) => {
+            Some(c) => {
                 let (v, _) = float(c);
                 quote!(<S as ::lanes::Real>::splat(#v))
             }
-            _ => self.expr(id).0,
+            None => self.expr(id).0,
         }
     }
 

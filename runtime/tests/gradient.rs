@@ -29,6 +29,23 @@ fn plain(m: &Model, schedule: &Schedule, solver: &Rosenbrock) -> Throw {
     .unwrap()
 }
 
+/// Central differences of the range at `x` with steps `h` and `2h` of throws `at(x)`, or
+/// `None` where one of the four throws releases at another sample than `release`.
+fn central_differences(
+    at: impl Fn(f64) -> Throw,
+    x: f64,
+    h: f64,
+    release: usize,
+) -> Option<(f64, f64)> {
+    let throws = [at(x + 2.0 * h), at(x + h), at(x - h), at(x - 2.0 * h)];
+    if throws.iter().any(|t| t.release_sample != release) {
+        return None;
+    }
+    let cd = (throws[1].range_m - throws[2].range_m) / (2.0 * h);
+    let cd2 = (throws[0].range_m - throws[3].range_m) / (4.0 * h);
+    Some((cd, cd2))
+}
+
 /// A schedule of the bundled arm's shape (agonists on, antagonists on and off), its
 /// times drawn at random away from 0 and from each other.
 fn random_schedule(rng: &mut Rng) -> Schedule {
@@ -77,15 +94,9 @@ fn the_gradient_matches_central_differences_of_whole_throws() {
                 t.set(&mut s, x);
                 plain(&m, &s, &reference)
             };
-            let throws = [at(x + 2.0 * h), at(x + h), at(x - h), at(x - 2.0 * h)];
-            if throws
-                .iter()
-                .any(|t| t.release_sample != g.throw.release_sample)
-            {
+            let Some((cd, cd2)) = central_differences(at, x, h, g.throw.release_sample) else {
                 continue; // the release jumps: not differentiable there.
-            }
-            let cd = (throws[1].range_m - throws[2].range_m) / (2.0 * h);
-            let cd2 = (throws[0].range_m - throws[3].range_m) / (4.0 * h);
+            };
             if (cd - cd2).abs() > 1e-5 * cd.abs().max(1.0) {
                 kinks += 1;
                 continue; // a kink within 20 µs.
@@ -277,20 +288,10 @@ fn the_gradient_with_respect_to_spec_numbers_matches_central_differences() {
                 let moved = model_spec::check(&s, file).unwrap();
                 plain(&moved, &schedule, &reference)
             };
-            let throws = [
-                at(n.value + 2.0 * h),
-                at(n.value + h),
-                at(n.value - h),
-                at(n.value - 2.0 * h),
-            ];
-            if throws
-                .iter()
-                .any(|t| t.release_sample != g.throw.release_sample)
-            {
+            let Some((cd, cd2)) = central_differences(at, n.value, h, g.throw.release_sample)
+            else {
                 continue; // the release jumps: not differentiable there.
-            }
-            let cd = (throws[1].range_m - throws[2].range_m) / (2.0 * h);
-            let cd2 = (throws[0].range_m - throws[3].range_m) / (4.0 * h);
+            };
             let got = d.d_range.expect("the release sample is the plain throw's");
             let rel = (got - cd).abs() / cd.abs().max(1e-9);
             eprintln!(

@@ -67,7 +67,14 @@ macro_rules! generated_model {
             dual_kernel!(DualJacobian, jacobian_inline, DIM * DIM);
             dual_kernel!(DualTimeDerivative, time_derivative_inline, DIM);
 
-            impl<const P: usize> crate::model::dynamics::DualEquations<P> for Arm<lanes::Dual<P>> {
+            // One body for both: parameters as `f64` (times only) or as dual numbers
+            // (`--wrt`, the `Seeded` equations).
+            impl<S, const P: usize> crate::model::dynamics::DualEquations<P> for Arm<S>
+            where
+                S: lanes::Real<Bool = bool> + lanes::Scalar<lanes::Dual<P>>,
+                f64: lanes::Scalar<S>,
+                lanes::Dual<P>: lanes::Over<S>,
+            {
                 fn rhs_dual(
                     &self,
                     t: f64,
@@ -120,7 +127,7 @@ macro_rules! generated_model {
                     ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
                     torque_nm: &mut [lanes::Dual<P>],
                 ) {
-                    Arm::muscle_torques(self, lanes::Dual::constant(t), sized(y), sized(ph), sized_mut(torque_nm))
+                    self.muscle_torques::<lanes::Dual<P>>(lanes::Dual::constant(t), sized(y), sized(ph), sized_mut(torque_nm))
                 }
             }
 
@@ -154,13 +161,7 @@ macro_rules! generated_model {
                     ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
                     dy: &mut [lanes::Dual<P>],
                 ) {
-                    lanes::Isa::current().run(DualRhs {
-                        arm: self,
-                        t: lanes::Dual::constant(t),
-                        y: sized(y),
-                        ph: sized(ph),
-                        out: sized_mut(dy),
-                    })
+                    crate::model::dynamics::DualEquations::<P>::rhs_dual(self, t, y, ph, dy)
                 }
                 fn jacobian_dual<const P: usize>(
                     &self,
@@ -169,13 +170,7 @@ macro_rules! generated_model {
                     ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
                     jac: &mut [lanes::Dual<P>],
                 ) {
-                    lanes::Isa::current().run(DualJacobian {
-                        arm: self,
-                        t: lanes::Dual::constant(t),
-                        y: sized(y),
-                        ph: sized(ph),
-                        out: sized_mut(jac),
-                    })
+                    crate::model::dynamics::DualEquations::<P>::jacobian_dual(self, t, y, ph, jac)
                 }
                 fn time_derivative_dual<const P: usize>(
                     &self,
@@ -184,13 +179,7 @@ macro_rules! generated_model {
                     ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
                     dfdt: &mut [lanes::Dual<P>],
                 ) {
-                    lanes::Isa::current().run(DualTimeDerivative {
-                        arm: self,
-                        t: lanes::Dual::constant(t),
-                        y: sized(y),
-                        ph: sized(ph),
-                        out: sized_mut(dfdt),
-                    })
+                    crate::model::dynamics::DualEquations::<P>::time_derivative_dual(self, t, y, ph, dfdt)
                 }
                 fn muscle_torques_dual<const P: usize>(
                     &self,
@@ -199,7 +188,7 @@ macro_rules! generated_model {
                     ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
                     torque_nm: &mut [lanes::Dual<P>],
                 ) {
-                    Arm::muscle_torques(self, lanes::Dual::constant(t), sized(y), sized(ph), sized_mut(torque_nm))
+                    crate::model::dynamics::DualEquations::<P>::muscle_torques_dual(self, t, y, ph, torque_nm)
                 }
                 fn integrate_dual<const P: usize>(
                     control: rosenbrock::SensitivityControl<P>,

@@ -92,8 +92,12 @@ pub struct SpecDerivative {
 fn held_fixed(m: &Model) -> Vec<(&'static str, Vec<f64>)> {
     let chain = Chain::from_model(m);
     let mut geometry = chain.length_m.clone();
-    geometry.extend([chain.ball_m, chain.gravity_m_s2, m.shoulder_joint as f64]);
-    geometry.push(m.landing_plane_below_shoulder_m);
+    geometry.extend([
+        chain.ball_m,
+        chain.gravity_m_s2,
+        m.shoulder_joint as f64,
+        m.landing_plane_below_shoulder_m,
+    ]);
     let angle_limits = m
         .segments
         .iter()
@@ -129,7 +133,7 @@ fn held_fixed(m: &Model) -> Vec<(&'static str, Vec<f64>)> {
         ),
         ("the joints the muscles cross and their ratios", frames),
         (
-            "the activation's time constants",
+            "the activation's time constants and passive threshold",
             vec![
                 m.rise_time_constant_s,
                 m.decay_time_constant_s,
@@ -177,7 +181,7 @@ pub fn spec_number<D: DualDynamics>(
         _ => (at(value - h)?, at(value - 2.0 * h)?, -h),
     };
     let fixed = held_fixed(&base);
-    for (model, _) in [(&one, 1), (&two, 2)] {
+    for model in [&one, &two] {
         for ((what, a), (_, b)) in fixed.iter().zip(held_fixed(model)) {
             if *a != b {
                 return Err(why(format!(
