@@ -195,7 +195,7 @@ struct Function {
     doc: String,
     /// Takes `t` and the muscle phases (everything but the energy does).
     timed: bool,
-    /// On the integrator's hot path (f, ∂f/∂y, ∂f/∂t): also emitted as
+    /// On a throw's hot path (f, ∂f/∂y, ∂f/∂t, the torques at each sample): also emitted as
     /// `NAME_inline`, `#[inline(always)]`, so that a kernel compiled for a wider
     /// instruction set (`lanes::Isa::run`) compiles the whole body for it.
     hot: bool,
@@ -292,7 +292,7 @@ fn functions(sys: &SystemModel, names: &Names) -> Vec<Function> {
                   [`Arm::outputs`], for less work (the limit checks read it at every sample)."
                 .into(),
             timed: true,
-            hot: false,
+            hot: true,
             sink: Sink::Entries {
                 out: "torque_nm",
                 ty: quote!([R; N_MUSCLES]),

@@ -408,6 +408,13 @@ where
                 tab, &w.u, &mut w.err, &w.y, &w.y_new, &self.atol, &self.rtol,
             )
         };
+        // The dense-output coefficients of every lane, formed here at the phase's
+        // instruction set (forming them when the first lane emits a sample, outside the
+        // kernel, ran at the baseline's SSE2 and cost ~9 % of a batch).
+        if matches!(tab.dense, DenseOutput::Stages { .. }) {
+            step::stage_coefficients(tab, &w.u, &mut w.q);
+            w.q_fresh = true;
+        }
         let finite = finite_lanes(&w.y_new);
         for l in 0..L {
             if ok.lane(l) {

@@ -183,7 +183,7 @@ pub(crate) fn error_norm<R: Real, V: AsRef<[R]>>(
 
 /// The dense-output coefficients of the stage form: `q_r = Σ_j H_rj u_j` for the
 /// tableau's rows, zero for the rest.
-#[inline]
+#[inline(always)]
 pub(crate) fn stage_coefficients<R: Real, V: AsRef<[R]>, W: AsMut<[R]>>(
     tab: &Tableau,
     u: &[V],

@@ -3235,6 +3235,23 @@ where
         S: Scalar<R>,
         R: Over<S>,
     {
+        self.muscle_torques_inline(t, y, ph, torque_nm)
+    }
+    /// [`Arm::muscle_torques`], always inlined: for a kernel that compiles it at its own
+    /// instruction set (`lanes::Isa::run`).
+    #[inline(always)]
+    pub fn muscle_torques_inline<R: Real>(
+        &self,
+        t: R,
+        y: &[R; DIM],
+        ph: &Phases<R>,
+        torque_nm: &mut [R; N_MUSCLES],
+    )
+    where
+        f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
+    {
         let (p, d) = (&self.p, &self.d);
         let t1 = -t;
         let se_activation = ::lanes::branch!(

@@ -63,6 +63,69 @@ macro_rules! generated_model {
                     }
                 };
             }
+            // The same for one throw (`f64`): the scalar arithmetic is unchanged by the
+            // level (IEEE operations, no fusing), only its encoding and, where the body
+            // has independent work, its vector use.
+            macro_rules! scalar_kernel {
+                ($kernel:ident, $inline:ident, $len:expr) => {
+                    struct $kernel<'a> {
+                        arm: &'a Arm,
+                        t: f64,
+                        y: &'a [f64; DIM],
+                        ph: &'a Phases<f64>,
+                        out: &'a mut [f64; $len],
+                    }
+                    impl lanes::Kernel for $kernel<'_> {
+                        type Output = ();
+                        #[inline(always)]
+                        fn run(self) {
+                            self.arm.$inline::<f64>(self.t, self.y, self.ph, self.out)
+                        }
+                    }
+                };
+            }
+            scalar_kernel!(ScalarRhs, rhs_inline, DIM);
+            scalar_kernel!(ScalarJacobian, jacobian_inline, DIM * DIM);
+            scalar_kernel!(ScalarTimeDerivative, time_derivative_inline, DIM);
+            scalar_kernel!(ScalarMuscleTorques, muscle_torques_inline, N_MUSCLES);
+
+            /// The torques at many instants, `LANES` instants at a time in lanes, as
+            /// one kernel (the limit checks read them at every sample of a throw).
+            struct TorquesAt<'a> {
+                arm: &'a Arm,
+                times: &'a [f64],
+                states: &'a [f64],
+                phases: &'a [&'a [super::MusclePhase]],
+                torque_nm: &'a mut [f64],
+            }
+            impl lanes::Kernel for TorquesAt<'_> {
+                type Output = ();
+                #[inline(always)]
+                fn run(self) {
+                    use lanes::F64s;
+                    const L: usize = crate::model::dynamics::LANES;
+                    let Self { arm, times, states, phases, torque_nm } = self;
+                    for (c, chunk) in times.chunks(L).enumerate() {
+                        // A short last chunk repeats its last instant in the spare lanes.
+                        let k0 = c * L;
+                        let at = |l: usize| k0 + l.min(chunk.len() - 1);
+                        let t = F64s::<L>::from_fn(|l| times[at(l)]);
+                        let y: [F64s<L>; DIM] =
+                            std::array::from_fn(|i| F64s::from_fn(|l| states[at(l) * DIM + i]));
+                        let ph: [super::MusclePhase<F64s<L>>; N_MUSCLES] = std::array::from_fn(|m| {
+                            super::MusclePhase::from_fn(|l| &phases[at(l)][m])
+                        });
+                        let mut out = [F64s::splat(0.0); N_MUSCLES];
+                        arm.muscle_torques_inline(t, &y, &ph, &mut out);
+                        for l in 0..chunk.len() {
+                            for m in 0..N_MUSCLES {
+                                torque_nm[(k0 + l) * N_MUSCLES + m] = out[m].lane(l);
+                            }
+                        }
+                    }
+                }
+            }
+
             dual_kernel!(DualRhs, rhs_inline, DIM);
             dual_kernel!(DualJacobian, jacobian_inline, DIM * DIM);
             dual_kernel!(DualTimeDerivative, time_derivative_inline, DIM);
@@ -251,13 +314,13 @@ macro_rules! generated_model {
                     MUSCLE_SIGN[m]
                 }
                 fn rhs(&self, t: f64, y: &[f64], ph: &[super::MusclePhase], dy: &mut [f64]) {
-                    Arm::rhs(self, t, sized(y), sized(ph), sized_mut(dy))
+                    lanes::Isa::current().run(ScalarRhs { arm: self, t, y: sized(y), ph: sized(ph), out: sized_mut(dy) })
                 }
                 fn jacobian(&self, t: f64, y: &[f64], ph: &[super::MusclePhase], jac: &mut [f64]) {
-                    Arm::jacobian(self, t, sized(y), sized(ph), sized_mut(jac))
+                    lanes::Isa::current().run(ScalarJacobian { arm: self, t, y: sized(y), ph: sized(ph), out: sized_mut(jac) })
                 }
                 fn time_derivative(&self, t: f64, y: &[f64], ph: &[super::MusclePhase], dfdt: &mut [f64]) {
-                    Arm::time_derivative(self, t, sized(y), sized(ph), sized_mut(dfdt))
+                    lanes::Isa::current().run(ScalarTimeDerivative { arm: self, t, y: sized(y), ph: sized(ph), out: sized_mut(dfdt) })
                 }
                 fn fixed_sparsity(&self) -> bool {
                     // The generated functions write their structural non-zeros only.
@@ -278,7 +341,7 @@ macro_rules! generated_model {
                     )
                 }
                 fn muscle_torques(&self, t: f64, y: &[f64], ph: &[super::MusclePhase], torque_nm: &mut [f64]) {
-                    Arm::muscle_torques(self, t, sized(y), sized(ph), sized_mut(torque_nm))
+                    lanes::Isa::current().run(ScalarMuscleTorques { arm: self, t, y: sized(y), ph: sized(ph), out: sized_mut(torque_nm) })
                 }
                 fn muscle_torques_at(
                     &self,
@@ -287,26 +350,7 @@ macro_rules! generated_model {
                     phases: &[&[super::MusclePhase]],
                     torque_nm: &mut [f64],
                 ) {
-                    use lanes::F64s;
-                    const L: usize = crate::model::dynamics::LANES;
-                    for (c, chunk) in times.chunks(L).enumerate() {
-                        // A short last chunk repeats its last instant in the spare lanes.
-                        let k0 = c * L;
-                        let at = |l: usize| k0 + l.min(chunk.len() - 1);
-                        let t = F64s::<L>::from_fn(|l| times[at(l)]);
-                        let y: [F64s<L>; DIM] =
-                            std::array::from_fn(|i| F64s::from_fn(|l| states[at(l) * DIM + i]));
-                        let ph: [super::MusclePhase<F64s<L>>; N_MUSCLES] = std::array::from_fn(|m| {
-                            super::MusclePhase::from_fn(|l| &phases[at(l)][m])
-                        });
-                        let mut out = [F64s::splat(0.0); N_MUSCLES];
-                        Arm::muscle_torques(self, t, &y, &ph, &mut out);
-                        for l in 0..chunk.len() {
-                            for m in 0..N_MUSCLES {
-                                torque_nm[(k0 + l) * N_MUSCLES + m] = out[m].lane(l);
-                            }
-                        }
-                    }
+                    lanes::Isa::current().run(TorquesAt { arm: self, times, states, phases, torque_nm })
                 }
                 fn muscle_outputs(
                     &self,

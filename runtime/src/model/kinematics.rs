@@ -83,7 +83,7 @@ impl Chain {
 
     /// [`Chain::ball`] at `L` states at once (SIMD lanes), bit for bit: `y(k)` is state
     /// component k in every lane. Returns (position, velocity) per lane.
-    #[inline]
+    #[inline(always)]
     pub fn ball_lanes<const L: usize>(
         &self,
         y: impl Fn(usize) -> F64s<L>,
@@ -92,7 +92,9 @@ impl Chain {
     }
 
     /// [`Chain::ball_lanes`] over any number type: `f64`, lanes, or dual numbers carrying
-    /// the state's derivatives (a throw's gradient).
+    /// the state's derivatives (a throw's gradient). Always inlined, so that a kernel
+    /// ([`lanes::Isa::run`]) compiles it at its instruction set.
+    #[inline(always)]
     pub fn ball_over<R: Real>(&self, y: impl Fn(usize) -> R) -> ([R; 2], [R; 2])
     where
         f64: Scalar<R>,

@@ -57,7 +57,7 @@ impl<R: Real> MusclePhase<R> {
     }
 
     /// Lane l holds `phase(l)`.
-    #[inline]
+    #[inline(always)]
     pub fn from_fn<'a>(phase: impl Fn(usize) -> &'a MusclePhase) -> Self {
         MusclePhase {
             active: lanes::Bool::from_fn(|l| phase(l).active),

@@ -5,7 +5,7 @@
 //! Table M3 angle limit or a muscle's torque passes its Table M3 limit (or anywhere in
 //! the run, with the spec's `throw.limits_judged: WholeRun`).
 
-use lanes::F64s;
+use lanes::{F64s, Isa, Kernel};
 use model_spec::{LimitsJudged, Model};
 use rosenbrock::{IntegrationError, Rosenbrock};
 use serde::Serialize;
@@ -148,6 +148,7 @@ impl Trajectory {
     pub fn is_empty(&self) -> bool {
         self.times_s.is_empty()
     }
+    #[inline]
     pub fn state(&self, k: usize) -> &[f64] {
         &self.states[k * self.dim..(k + 1) * self.dim]
     }
@@ -361,6 +362,49 @@ pub fn simulate<D: ArmDynamics>(
     Ok(throw)
 }
 
+/// The release search as a kernel ([`Isa::run`]): the candidate sample of greatest range
+/// (the first, on ties), the ball's motion at `LANES` candidates at a time
+/// ([`Chain::ball_lanes`], bit for bit as [`Chain::ball`]). Returns the sample and its
+/// range (m); −∞ when no candidate lands.
+struct Release<'a> {
+    chain: &'a Chain,
+    traj: &'a Trajectory,
+    /// Every `per`-th sample is a candidate.
+    per: usize,
+    gravity_m_s2: f64,
+    plane_below_m: f64,
+}
+
+impl Kernel for Release<'_> {
+    type Output = (usize, f64);
+    #[inline(always)]
+    fn run(self) -> (usize, f64) {
+        const L: usize = LANES;
+        let traj = self.traj;
+        let count = traj.len().div_ceil(self.per);
+        let mut best = (0usize, f64::NEG_INFINITY);
+        for first in (0..count).step_by(L) {
+            let last = (first + L).min(count) - 1;
+            let at = |l: usize| (first + l).min(last) * self.per;
+            let (p, v) = self
+                .chain
+                .ball_lanes::<L>(|i| F64s::from_fn(|l| traj.state(at(l))[i]));
+            for l in 0..=last - first {
+                let r = projectile_range(
+                    [p[0][l], p[1][l]],
+                    [v[0][l], v[1][l]],
+                    self.gravity_m_s2,
+                    self.plane_below_m,
+                );
+                if r > best.1 {
+                    best = (at(l), r);
+                }
+            }
+        }
+        best
+    }
+}
+
 /// Release, range and limits of a sampled motion: the thesis's judgement of a throw.
 /// Release candidates are every `per`-th sample (the spec's interval); `traj` must hold
 /// the states at [`sample_times`]`(model, per)` of a motion integrated through `pieces`
@@ -394,20 +438,13 @@ pub fn judge<D: ArmDynamics>(
     // Release: the candidate sample of greatest range (the first, on ties). The ball's
     // motion at 8 candidates at a time in SIMD lanes (`Chain::ball_lanes`, bit for bit
     // as `Chain::ball`).
-    const L: usize = LANES;
-    let candidates: Vec<usize> = (0..traj.len()).step_by(per).collect();
-    let mut best = (0usize, f64::NEG_INFINITY);
-    for group in candidates.chunks(L) {
-        let at = |l: usize| group[l.min(group.len() - 1)];
-        let (p, v) = chain.ball_lanes::<L>(|i| F64s::from_fn(|l| traj.state(at(l))[i]));
-        for (l, &k) in group.iter().enumerate() {
-            let r = projectile_range([p[0][l], p[1][l]], [v[0][l], v[1][l]], g, plane);
-            if r > best.1 {
-                best = (k, r);
-            }
-        }
-    }
-    let (rk, range_m) = best;
+    let (rk, range_m) = Isa::current().run(Release {
+        chain: &chain,
+        traj,
+        per,
+        gravity_m_s2: g,
+        plane_below_m: plane,
+    });
     // Every candidate's range is -inf: no release would land, so there is no release.
     if !range_m.is_finite() {
         return Err(ThrowError::NeverLands {
@@ -449,10 +486,16 @@ pub fn judge<D: ArmDynamics>(
     };
     let grid: Vec<usize> = (0..=judged_to).step_by(per).collect();
     let times: Vec<f64> = grid.iter().map(|&k| traj.times_s[k]).collect();
-    let mut states = Vec::with_capacity(grid.len() * dim);
-    for &k in &grid {
-        states.extend_from_slice(traj.state(k));
-    }
+    // Every sample is on the grid unless finer ones were kept: then a copy of the grid's.
+    let states: std::borrow::Cow<[f64]> = if per == 1 {
+        std::borrow::Cow::Borrowed(&traj.states[..grid.len() * dim])
+    } else {
+        let mut states = Vec::with_capacity(grid.len() * dim);
+        for &k in &grid {
+            states.extend_from_slice(traj.state(k));
+        }
+        std::borrow::Cow::Owned(states)
+    };
     let phases: Vec<&[MusclePhase]> = times
         .iter()
         .map(|&t| pieces[piece_at(pieces, t)].muscles.as_slice())
