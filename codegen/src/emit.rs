@@ -199,6 +199,9 @@ struct Function {
     /// `NAME_inline`, `#[inline(always)]`, so that a kernel compiled for a wider
     /// instruction set (`lanes::Isa::run`) compiles the whole body for it.
     hot: bool,
+    /// Its independent exps computed in one `Real::exp_many` call (one throw's f only:
+    /// with ∂f/∂y and ∂f/∂t too, rustc 1.95's LLVM crashed compiling the runtime).
+    batch_exps: bool,
     sink: Sink,
 }
 
@@ -250,6 +253,24 @@ fn functions(sys: &SystemModel, names: &Names) -> Vec<Function> {
             doc: "dy = f(t, y): t in s, y = (θ rad, θ̇ rad/s, c rad), every entry written.".into(),
             timed: true,
             hot: true,
+            batch_exps: false,
+            sink: Sink::Entries {
+                out: "dy",
+                ty: quote!([R; DIM]),
+                entries: sys.rhs.iter().enumerate().map(|(i, &id)| (state(i), id)).collect(),
+            },
+        },
+        Function {
+            name: "rhs_one_throw",
+            doc: "[`Arm::rhs`] scheduled for one throw (`R = f64`): the same values, bit for bit,\n\
+                  with the exps that depend on no other exp computed together\n\
+                  (`Real::exp_many`: three 8-wide vector exps for the bundled arm's 24).\n\
+                  Over lanes it is slower than `rhs` (measured: 18 % fewer throws/s), which\n\
+                  keeps each exp in its branch."
+                .into(),
+            timed: true,
+            hot: true,
+            batch_exps: true,
             sink: Sink::Entries {
                 out: "dy",
                 ty: quote!([R; DIM]),
@@ -263,6 +284,7 @@ fn functions(sys: &SystemModel, names: &Names) -> Vec<Function> {
                 .into(),
             timed: true,
             hot: true,
+            batch_exps: false,
             sink: Sink::Entries {
                 out: "jac",
                 ty: quote!([R; DIM * DIM]),
@@ -277,6 +299,7 @@ fn functions(sys: &SystemModel, names: &Names) -> Vec<Function> {
             doc: "∂f/∂t. Only the non-zeros are written: `dfdt` must arrive zeroed.".into(),
             timed: true,
             hot: true,
+            batch_exps: false,
             sink: Sink::Entries {
                 out: "dfdt",
                 ty: quote!([R; DIM]),
@@ -293,6 +316,7 @@ fn functions(sys: &SystemModel, names: &Names) -> Vec<Function> {
                 .into(),
             timed: true,
             hot: true,
+            batch_exps: false,
             sink: Sink::Entries {
                 out: "torque_nm",
                 ty: quote!([R; N_MUSCLES]),
@@ -309,6 +333,7 @@ fn functions(sys: &SystemModel, names: &Names) -> Vec<Function> {
             doc: "Muscle quantities at (t, y), for the analyses (θ̈ is in `rhs`).".into(),
             timed: true,
             hot: false,
+            batch_exps: false,
             sink: Sink::Outputs(vec![
                 (OUTPUT_FIELDS[0].0, sys.joint_torque.clone()),
                 (OUTPUT_FIELDS[1].0, muscle_field(|m| m.activation)),
@@ -325,6 +350,7 @@ fn functions(sys: &SystemModel, names: &Names) -> Vec<Function> {
                 .into(),
             timed: false,
             hot: false,
+            batch_exps: false,
             sink: Sink::Tuple {
                 ty: quote!((R, R)),
                 values: vec![sys.kinetic, sys.potential],
@@ -334,6 +360,39 @@ fn functions(sys: &SystemModel, names: &Names) -> Vec<Function> {
 }
 
 /// Writes the code of one function body.
+/// Where a node's value is used (see `Body::guards`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Guard {
+    Always,
+    /// Only where the per-lane condition (the first) is the second.
+    When(Id, bool),
+}
+
+/// `Select(c, x, y)` that is written `max` or `min` (both operands computed).
+fn is_min_max(a: &Arena, c: Id, x: Id, y: Id) -> bool {
+    matches!(a.node(c), Node::Less(p, q) if (x, y) == (q, p) || (x, y) == (p, q))
+}
+
+/// The statements written so far and the names they took.
+struct Emission {
+    out: TokenStream,
+    unnamed: usize,
+    names_taken: BTreeSet<String>,
+}
+
+impl Emission {
+    /// `base`, or `base_2`, `base_3`… if taken.
+    fn fresh(&mut self, base: &str) -> String {
+        let mut name = base.to_string();
+        let mut k = 2;
+        while !self.names_taken.insert(name.clone()) {
+            name = format!("{base}_{k}");
+            k += 1;
+        }
+        name
+    }
+}
+
 struct Body<'a> {
     a: &'a Arena,
     params: &'a [String],
@@ -346,6 +405,8 @@ struct Body<'a> {
     /// `R::Bool` if boolean); otherwise it is an `f64` (a `bool`).
     dep: &'a [bool],
     bound: HashMap<Id, Ident>,
+    /// Whether independent exps are computed together (`Body::exp_batch`).
+    batch_exps: bool,
 }
 
 impl Body<'_> {
@@ -523,8 +584,7 @@ impl Body<'_> {
             // `if p < q { q } else { p }` is `q.max(p)` and `if p < q { p } else { q }` is
             // `p.min(q)`, exactly (NaN and signed zeros included: `Real::max` and
             // `Real::min` are these selects).
-            Node::Select(c, x, y) if matches!(a.node(c), Node::Less(p, q) if (x, y) == (q, p) || (x, y) == (p, q)) =>
-            {
+            Node::Select(c, x, y) if is_min_max(a, c, x, y) => {
                 let Node::Less(p, q) = a.node(c) else {
                     unreachable!("matched above")
                 };
@@ -634,8 +694,6 @@ impl Body<'_> {
         ] {
             names_taken.insert(n.to_string());
         }
-        let mut out = TokenStream::new();
-        let mut unnamed = 0usize;
         // sin x and cos x both needed: one `sin_cos` call binds the pair.
         let partner = |n: Node| match n {
             Node::Sin(x) => Some((x, true)),
@@ -655,60 +713,204 @@ impl Body<'_> {
                 }
             }
         }
-        for &id in &order {
-            let n = a.node(id);
-            if is_leaf(n) || self.hoisted_here(id).is_some() {
-                continue;
-            }
-            if let Some(&(sn, cs)) = pairs.get(&id) {
-                if self.bound.contains_key(&id) {
-                    continue;
-                }
-                let x = match a.node(sn) {
-                    Node::Sin(x) => x,
-                    _ => unreachable!("paired with a sine"),
-                };
-                let call = if self.per_lane(x) {
-                    let v = self.operand(x, Prec::Atom);
-                    quote!(#v.sin_cos())
-                } else {
-                    let v = self.shared_operand(x);
-                    quote!(::lanes::Real::sin_cos(#v))
-                };
-                unnamed += 1;
-                let (vs, vc) = (
-                    id_tok(&format!("s{unnamed}")),
-                    id_tok(&format!("c{unnamed}")),
-                );
-                out.extend(quote!(let (#vs, #vc) = #call;));
-                self.bound.insert(sn, vs);
-                self.bound.insert(cs, vc);
-                continue;
-            }
-            let shared = uses.get(&id).copied().unwrap_or(0) >= 2;
-            let named = a.name_of(id).is_some();
-            if !(shared || (named && !matches!(n, Node::Less(..)))) {
-                continue;
-            }
-            let base = match a.name_of(id) {
-                Some(s) => ident(s),
-                None => {
-                    unnamed += 1;
-                    format!("t{unnamed}")
-                }
-            };
-            let mut name = base.clone();
-            let mut k = 2;
-            while !names_taken.insert(name.clone()) {
-                name = format!("{base}_{k}");
-                k += 1;
-            }
-            let (e, _) = self.expr(id);
-            let v = id_tok(&name);
-            out.extend(quote!(let #v = #e;));
-            self.bound.insert(id, v);
+        let batch = self.exp_batch(&order);
+        let after_batch = self.after_batch(&order, &batch);
+        let mut state = Emission {
+            out: TokenStream::new(),
+            unnamed: 0,
+            names_taken,
+        };
+        for &id in order.iter().filter(|id| !after_batch.contains(id)) {
+            self.bind(id, &uses, &pairs, &mut state);
         }
-        out
+        if !batch.is_empty() {
+            self.bind_exp_batch(&batch, &order, &after_batch, roots, &mut state);
+        }
+        for &id in order.iter().filter(|id| after_batch.contains(id)) {
+            self.bind(id, &uses, &pairs, &mut state);
+        }
+        state.out
+    }
+
+    /// The `let` of `id` if it is shared or named (a `sin_cos` pair binds both).
+    fn bind(
+        &mut self,
+        id: Id,
+        uses: &HashMap<Id, usize>,
+        pairs: &HashMap<Id, (Id, Id)>,
+        st: &mut Emission,
+    ) {
+        let a = self.a;
+        let n = a.node(id);
+        if is_leaf(n) || self.hoisted_here(id).is_some() || self.bound.contains_key(&id) {
+            return;
+        }
+        if let Some(&(sn, cs)) = pairs.get(&id) {
+            let x = match a.node(sn) {
+                Node::Sin(x) => x,
+                _ => unreachable!("paired with a sine"),
+            };
+            let call = if self.per_lane(x) {
+                let v = self.operand(x, Prec::Atom);
+                quote!(#v.sin_cos())
+            } else {
+                let v = self.shared_operand(x);
+                quote!(::lanes::Real::sin_cos(#v))
+            };
+            st.unnamed += 1;
+            let (vs, vc) = (
+                id_tok(&format!("s{}", st.unnamed)),
+                id_tok(&format!("c{}", st.unnamed)),
+            );
+            st.out.extend(quote!(let (#vs, #vc) = #call;));
+            self.bound.insert(sn, vs);
+            self.bound.insert(cs, vc);
+            return;
+        }
+        let shared = uses.get(&id).copied().unwrap_or(0) >= 2;
+        let named = a.name_of(id).is_some();
+        if !(shared || (named && !matches!(n, Node::Less(..)))) {
+            return;
+        }
+        let base = match a.name_of(id) {
+            Some(s) => ident(s),
+            None => {
+                st.unnamed += 1;
+                format!("t{}", st.unnamed)
+            }
+        };
+        let name = st.fresh(&base);
+        let (e, _) = self.expr(id);
+        let v = id_tok(&name);
+        st.out.extend(quote!(let #v = #e;));
+        self.bound.insert(id, v);
+    }
+
+    /// The exps to compute together: every per-lane `exp` whose argument involves no
+    /// other exp (in the arm: each muscle's activation, SEC, isometric and PEC
+    /// exponentials, all independent of one another). Empty if fewer than two.
+    fn exp_batch(&self, order: &BTreeSet<Id>) -> Vec<Id> {
+        let a = self.a;
+        let candidate = |id: Id| {
+            matches!(a.node(id), Node::Exp(_))
+                && self.per_lane(id)
+                && self.hoisted_here(id).is_none()
+        };
+        // Whether a node's value involves a candidate exp (ids ascend children first).
+        let mut involves: HashMap<Id, bool> = HashMap::new();
+        let mut batch = Vec::new();
+        for &id in order {
+            let below = self.hoisted_here(id).is_none()
+                && a.children(id)
+                    .into_iter()
+                    .any(|c| involves.get(&c).copied().unwrap_or(false));
+            if candidate(id) && !below {
+                batch.push(id);
+            }
+            involves.insert(id, below || candidate(id));
+        }
+        if batch.len() < 2 || !self.batch_exps {
+            batch.clear();
+        }
+        batch
+    }
+
+    /// The nodes of `order` whose value involves an exp of `batch`: bound after it.
+    fn after_batch(&self, order: &BTreeSet<Id>, batch: &[Id]) -> BTreeSet<Id> {
+        let mut after: BTreeSet<Id> = batch.iter().copied().collect();
+        for &id in order {
+            if self.hoisted_here(id).is_none()
+                && self.a.children(id).into_iter().any(|c| after.contains(&c))
+            {
+                after.insert(id);
+            }
+        }
+        after
+    }
+
+    /// `let [e1, …] = R::exp_many([x1, …], [wanted1, …]);` for the exps of `batch`.
+    ///
+    /// An exp used only in one arm of a per-lane branch is wanted where the branch's
+    /// condition takes that arm, so that lanes skip it as they skip the arm
+    /// (`lanes::branch!`); the condition must not itself involve the batch.
+    fn bind_exp_batch(
+        &mut self,
+        batch: &[Id],
+        order: &BTreeSet<Id>,
+        after: &BTreeSet<Id>,
+        roots: &[Id],
+        st: &mut Emission,
+    ) {
+        let a = self.a;
+        let guards = self.guards(order, roots);
+        let mut args = Vec::new();
+        let mut wanted = Vec::new();
+        let mut names = Vec::new();
+        for &id in batch {
+            let Node::Exp(x) = a.node(id) else {
+                unreachable!("the batch holds exps")
+            };
+            args.push(self.lane_operand(x, Prec::Block));
+            wanted.push(match guards.get(&id) {
+                Some(&Guard::When(c, arm)) if !after.contains(&c) && self.per_lane(c) => {
+                    let (c, _) = self.expr(c);
+                    if arm {
+                        quote!(#c)
+                    } else {
+                        quote!(!#c)
+                    }
+                }
+                _ => quote!(<R::Bool as ::lanes::Bool>::splat(true)),
+            });
+            st.unnamed += 1;
+            let name = st.fresh(&format!("e{}", st.unnamed));
+            names.push(id_tok(&name));
+        }
+        st.out.extend(quote! {
+            let [#(#names),*] = <R as ::lanes::Real>::exp_many([#(#args),*], [#(#wanted),*]);
+        });
+        for (&id, name) in batch.iter().zip(names) {
+            self.bound.insert(id, name);
+        }
+    }
+
+    /// For each node below the function's roots, the branch arm it is used in: a node
+    /// used only in the taken arm of `Select(c, ..)`'s per-lane condition `c` (or only
+    /// below such uses) is `When(c, true)` (`false` for the other arm); one used in
+    /// several places under different guards is `Always`. Conservative: of nested
+    /// conditions only the innermost is kept.
+    fn guards(&self, order: &BTreeSet<Id>, roots: &[Id]) -> HashMap<Id, Guard> {
+        let a = self.a;
+        let mut guard: HashMap<Id, Guard> = roots.iter().map(|&r| (r, Guard::Always)).collect();
+        for &id in order.iter().rev() {
+            if self.hoisted_here(id).is_some() {
+                continue;
+            }
+            let g = guard.get(&id).copied().unwrap_or(Guard::Always);
+            let mut give = |c: Id, h: Guard| {
+                guard
+                    .entry(c)
+                    .and_modify(|e| {
+                        if *e != h {
+                            *e = Guard::Always;
+                        }
+                    })
+                    .or_insert(h);
+            };
+            match a.node(id) {
+                Node::Select(c, x, y) if self.per_lane(c) && !is_min_max(a, c, x, y) => {
+                    give(c, g);
+                    give(x, Guard::When(c, true));
+                    give(y, Guard::When(c, false));
+                }
+                _ => {
+                    for c in a.children(id) {
+                        give(c, g);
+                    }
+                }
+            }
+        }
+        guard
     }
 
     /// The statements of a function: bindings, then the writes or the returned value.
@@ -802,6 +1004,7 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
         use_hoisted,
         dep: &dep,
         bound: HashMap::new(),
+        batch_exps: false,
     };
 
     // Derived::new
@@ -815,6 +1018,7 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
         .iter()
         .map(|f| {
             let mut b = body(true);
+            b.batch_exps = f.batch_exps;
             let stmts = b.function_body(&f.sink);
             let name = id_tok(f.name);
             let docs = doc(&f.doc);

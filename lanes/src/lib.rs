@@ -59,6 +59,6 @@ mod vector;
 
 pub use dual::Dual;
 pub use isa::{Isa, IsaError, Kernel, ISA_ENV};
-pub use real::{Bool, Over, Real, Scalar};
+pub use real::{Bool, Over, Real, Scalar, EXP_MANY_WIDTH};
 pub use scalar::{cos, exp, ln, powi, sin, sin_cos};
 pub use vector::{F64s, Mask};

@@ -20,6 +20,7 @@ use std::ops::{
     Add, AddAssign, BitAnd, BitOr, Div, DivAssign, Mul, MulAssign, Neg, Not, Sub, SubAssign,
 };
 
+use crate::isa::{Isa, Kernel};
 use crate::kernels;
 use crate::scalar;
 use crate::vector::{F64s, Mask};
@@ -94,6 +95,15 @@ pub trait Real:
 
     /// `e^x` ([`crate::exp`] in every lane).
     fn exp(self) -> Self;
+    /// `e^x` of `K` independent numbers at once, the same bits as [`Real::exp`] of each.
+    /// `wanted[k]` says in which lanes `e^{x[k]}` is used: where no lane wants it, the
+    /// result is `x[k]` itself (the generated code reads it nowhere then) and costs
+    /// nothing. One throw (`f64`) packs its numbers into vectors of [`EXP_MANY_WIDTH`]
+    /// lanes instead, so that the exps of its muscles cost a few vector exps.
+    #[inline(always)]
+    fn exp_many<const K: usize>(x: [Self; K], wanted: [Self::Bool; K]) -> [Self; K] {
+        std::array::from_fn(|k| if wanted[k].any() { x[k].exp() } else { x[k] })
+    }
     /// Natural logarithm ([`crate::ln`] in every lane).
     fn ln(self) -> Self;
     /// IEEE square root (correctly rounded).
@@ -220,6 +230,33 @@ impl<const L: usize> Bool for Mask<L> {
     }
 }
 
+/// `x[k] = e^{x[k]}`, [`EXP_MANY_WIDTH`] at a time, at the CPU's instruction-set level.
+///
+/// Out of line: one call per model evaluation, and the model's kernels do not grow by
+/// the vector code.
+#[inline(never)]
+fn exp_in_place(x: &mut [f64]) {
+    struct ExpInPlace<'a>(&'a mut [f64]);
+    impl Kernel for ExpInPlace<'_> {
+        type Output = ();
+        #[inline(always)]
+        fn run(self) {
+            for chunk in self.0.chunks_mut(EXP_MANY_WIDTH) {
+                let v = F64s::<EXP_MANY_WIDTH>::from_fn(|l| chunk.get(l).copied().unwrap_or(0.0));
+                let e = v.exp();
+                for (l, o) in chunk.iter_mut().enumerate() {
+                    *o = e.lane(l);
+                }
+            }
+        }
+    }
+    Isa::current().run(ExpInPlace(x))
+}
+
+/// Lanes of the vectors [`Real::exp_many`] packs one throw's exps into: one `zmm`
+/// register at the AVX-512 level, two `ymm` at AVX2, four `xmm` at the baseline.
+pub const EXP_MANY_WIDTH: usize = 8;
+
 impl Real for f64 {
     type Bool = bool;
     type PerLane<T> = [T; 1];
@@ -250,6 +287,14 @@ impl Real for f64 {
     #[inline(always)]
     fn exp(self) -> Self {
         kernels::exp(self)
+    }
+    #[inline(always)]
+    fn exp_many<const K: usize>(x: [f64; K], _wanted: [bool; K]) -> [f64; K] {
+        // Every one is computed: a vector exp of EXP_MANY_WIDTH costs about what one
+        // scalar exp does, so skipping the unwanted would save nothing.
+        let mut out = x;
+        exp_in_place(&mut out);
+        out
     }
     #[inline(always)]
     fn ln(self) -> Self {

@@ -1845,6 +1845,465 @@ where
         dy[CC_TL] = tl_cc_velocity;
         dy[CC_BL] = bl_cc_velocity;
     }
+    /// [`Arm::rhs`] scheduled for one throw (`R = f64`): the same values, bit for bit,
+    /// with the exps that depend on no other exp computed together
+    /// (`Real::exp_many`: three 8-wide vector exps for the bundled arm's 24).
+    /// Over lanes it is slower than `rhs` (measured: 18 % fewer throws/s), which
+    /// keeps each exp in its branch.
+    #[inline]
+    pub fn rhs_one_throw<R: Real>(
+        &self,
+        t: R,
+        y: &[R; DIM],
+        ph: &Phases<R>,
+        dy: &mut [R; DIM],
+    )
+    where
+        f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
+    {
+        self.rhs_one_throw_inline(t, y, ph, dy)
+    }
+    /// [`Arm::rhs_one_throw`], always inlined: for a kernel that compiles it at its own
+    /// instruction set (`lanes::Isa::run`).
+    #[inline(always)]
+    pub fn rhs_one_throw_inline<R: Real>(
+        &self,
+        t: R,
+        y: &[R; DIM],
+        ph: &Phases<R>,
+        dy: &mut [R; DIM],
+    )
+    where
+        f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
+    {
+        let (p, d) = (&self.p, &self.d);
+        let t1 = y[VELOCITY_SHOULDER] + y[VELOCITY_ELBOW];
+        let t2 = y[VELOCITY_WRIST] + t1;
+        let t3 = y[VELOCITY_SHOULDER] * t1;
+        let (s4, c4) = y[ANGLE_ELBOW].sin_cos();
+        let (s5, c5) = y[ANGLE_WRIST].sin_cos();
+        let (s6, c6) = y[ANGLE_SHOULDER].sin_cos();
+        let t7 = d.k8 * c5;
+        let t8 = 2.0 * t7;
+        let t9 = c4 * d.k5;
+        let t10 = d.k2 * c4;
+        let mass_11 = t8 + d.k14;
+        let mass_12 = t7 + d.mass_22;
+        let t11 = d.k2 * s4;
+        let t12 = d.k5 * s4;
+        let t13 = y[VELOCITY_SHOULDER] * y[VELOCITY_ELBOW];
+        let t14 = d.k8 * s5;
+        let t15 = -2.0 * t14;
+        let t16 = y[VELOCITY_SHOULDER] * y[VELOCITY_WRIST];
+        let t17 = y[VELOCITY_ELBOW] * y[VELOCITY_WRIST];
+        let t18 = y[VELOCITY_WRIST] * y[VELOCITY_WRIST];
+        let t19 = p.upper_arm_length_m * s6;
+        let t20 = t14 * t17;
+        let t21 = c5 * s4 + c4 * s5;
+        let t22 = d.k6 * (c4 * c5 - s5 * s4);
+        let mass_00 = 2.0 * t22 + (2.0 * t10 + (2.0 * t9 + (t8 + d.k13)));
+        let mass_01 = t22 + (t10 + (t9 + mass_11));
+        let mass_02 = mass_12 + t22;
+        let t23 = d.k6 * t21;
+        let t24 = -2.0 * t23;
+        let t25 = -t23;
+        let t26 = -t11 - t12 + t25;
+        let t27 = -t14 + t25;
+        let t28 = t15 + t25;
+        let t29 = d.k6 * (y[VELOCITY_SHOULDER] * t2) * t21;
+        let t30 = c4 * s6 + c6 * s4;
+        let t31 = -(d.k11 * (p.forearm_cm_from_proximal_m * t30));
+        let t32 = d.k12
+            * (p.hand_cm_from_proximal_m * (s5 * (c4 * c6 - s4 * s6) + c5 * t30));
+        let t33 = -t32;
+        let t34 = -(d.k12 * (p.forearm_length_m * t30));
+        let t35 = -t;
+        let se_sec_stretch = y[CC_SE] - y[ANGLE_SHOULDER];
+        let t36 = p.shoulder_flexion_sign * (y[CC_SE] + d.k18) + d.k19;
+        let t37 = y[ANGLE_SHOULDER] + d.k18;
+        let sf_sec_stretch = y[ANGLE_SHOULDER] + y[CC_SF];
+        let t38 = p.shoulder_flexion_sign * (d.k18 - y[CC_SF]) + d.k29;
+        let ee_sec_stretch = y[CC_EE] - y[ANGLE_ELBOW];
+        let t39 = p.elbow_flexion_sign * (y[CC_EE] + d.k36) + d.k37;
+        let t40 = y[ANGLE_ELBOW] + d.k36;
+        let ef_sec_stretch = y[ANGLE_ELBOW] + y[CC_EF];
+        let t41 = p.elbow_flexion_sign * (d.k36 - y[CC_EF]) + d.k44;
+        let wf_sec_stretch = y[CC_WF] - y[ANGLE_WRIST];
+        let t42 = p.wrist_flexion_sign * (y[CC_WF] + d.k51) + d.k52;
+        let t43 = y[ANGLE_WRIST] + d.k51;
+        let we_sec_stretch = y[ANGLE_WRIST] + y[CC_WE];
+        let t44 = p.wrist_flexion_sign * (d.k51 - y[CC_WE]) + d.k59;
+        let tl_angle = p.tl_elbow_ratio * y[ANGLE_ELBOW]
+            + p.tl_shoulder_ratio * y[ANGLE_SHOULDER];
+        let tl_angular_velocity = p.tl_elbow_ratio * y[VELOCITY_ELBOW]
+            + p.tl_shoulder_ratio * y[VELOCITY_SHOULDER];
+        let tl_sec_stretch = y[CC_TL] - tl_angle;
+        let t45 = p.elbow_flexion_sign * (y[CC_TL] + d.k66) + d.k67;
+        let t46 = tl_angle + d.k66;
+        let bl_angle = p.bl_elbow_ratio * y[ANGLE_ELBOW]
+            + p.bl_shoulder_ratio * y[ANGLE_SHOULDER];
+        let bl_angular_velocity = p.bl_elbow_ratio * y[VELOCITY_ELBOW]
+            + p.bl_shoulder_ratio * y[VELOCITY_SHOULDER];
+        let bl_sec_stretch = bl_angle + y[CC_BL];
+        let t47 = p.elbow_flexion_sign * (-y[CC_BL] + d.k74) + d.k75;
+        let t48 = bl_angle + d.k74;
+        let t49 = 1.0 / mass_00;
+        let t50 = mass_01 * t49;
+        let t51 = mass_02 * t49;
+        let t52 = mass_11 - mass_00 * t50.powi(2);
+        let t53 = 1.0 / t52;
+        let t54 = t53 * (mass_12 - mass_00 * (t50 * t51));
+        let [e55, e56, e57, e58, e59, e60, e61, e62, e63, e64, e65, e66, e67, e68, e69,
+        e70, e71, e72, e73, e74, e75, e76, e77, e78, e79, e80, e81, e82, e83, e84, e85,
+        e86] = <R as ::lanes::Real>::exp_many(
+            [
+                (ph[SE].t0_s + t35) / ph[SE].tau_s,
+                se_sec_stretch * d.se_k2sec,
+                -(t36 / p.se_mxsh_rad).powi(2),
+                -(t37 * d.se_k2pec),
+                (ph[SF].t0_s + t35) / ph[SF].tau_s,
+                sf_sec_stretch * d.sf_k2sec,
+                -(t38 / p.sf_mxsh_rad).powi(2),
+                t37 * d.sf_k2pec,
+                (ph[EE].t0_s + t35) / ph[EE].tau_s,
+                ee_sec_stretch * d.ee_k2sec,
+                -(t39 / p.ee_mxsh_rad).powi(2),
+                -(t40 * d.ee_k2pec),
+                (ph[EF].t0_s + t35) / ph[EF].tau_s,
+                ef_sec_stretch * d.ef_k2sec,
+                -(t41 / p.ef_mxsh_rad).powi(2),
+                t40 * d.ef_k2pec,
+                (ph[WF].t0_s + t35) / ph[WF].tau_s,
+                wf_sec_stretch * d.wf_k2sec,
+                -(t42 / p.wf_mxsh_rad).powi(2),
+                -(t43 * d.wf_k2pec),
+                (ph[WE].t0_s + t35) / ph[WE].tau_s,
+                we_sec_stretch * d.we_k2sec,
+                -(t44 / p.we_mxsh_rad).powi(2),
+                t43 * d.we_k2pec,
+                (ph[TL].t0_s + t35) / ph[TL].tau_s,
+                tl_sec_stretch * d.tl_k2sec,
+                -(t45 / p.tl_mxsh_rad).powi(2),
+                -(t46 * d.tl_k2pec),
+                (ph[BL].t0_s + t35) / ph[BL].tau_s,
+                bl_sec_stretch * d.bl_k2sec,
+                -(t47 / p.bl_mxsh_rad).powi(2),
+                t48 * d.bl_k2pec,
+            ],
+            [
+                ph[SE].active,
+                ph[SE].active,
+                ph[SE].active,
+                <R::Bool as ::lanes::Bool>::splat(true),
+                ph[SF].active,
+                ph[SF].active,
+                ph[SF].active,
+                <R::Bool as ::lanes::Bool>::splat(true),
+                ph[EE].active,
+                ph[EE].active,
+                ph[EE].active,
+                <R::Bool as ::lanes::Bool>::splat(true),
+                ph[EF].active,
+                ph[EF].active,
+                ph[EF].active,
+                <R::Bool as ::lanes::Bool>::splat(true),
+                ph[WF].active,
+                ph[WF].active,
+                ph[WF].active,
+                <R::Bool as ::lanes::Bool>::splat(true),
+                ph[WE].active,
+                ph[WE].active,
+                ph[WE].active,
+                <R::Bool as ::lanes::Bool>::splat(true),
+                ph[TL].active,
+                ph[TL].active,
+                ph[TL].active,
+                <R::Bool as ::lanes::Bool>::splat(true),
+                ph[BL].active,
+                ph[BL].active,
+                ph[BL].active,
+                <R::Bool as ::lanes::Bool>::splat(true),
+            ],
+        );
+        let se_activation = ::lanes::branch!(
+            ph[SE].active, ph[SE].base + ph[SE].amp * e55, R::ZERO
+        );
+        let se_sec_torque_active = se_activation * d.se_k1sec
+            * (-1.0 + R::select(ph[SE].active, e56, R::ONE));
+        let t87 = p.se_mmax_nm
+            * (se_activation
+                * (R::select(ph[SE].active, e57, R::ZERO) + p.se_mxsl_per_rad * t36));
+        let se_isometric_torque = ::lanes::Scalar::<R>::lift(d.se_mh_floor).max(t87);
+        let se_bh = p.se_mvsh
+            * (p.se_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
+        let t88 = R::ZERO.max(se_sec_torque_active);
+        let t89 = p.mvshl * se_bh;
+        let t90 = se_sec_torque_active - se_isometric_torque;
+        let se_lengthening_pole = d.mvml_minus_1
+            * (se_isometric_torque * d.se_pole_shape);
+        let t91 = p.lengthening_pole_fraction * se_lengthening_pole;
+        let se_cc_velocity = ::lanes::branch!(
+            ph[SE].active, ::lanes::branch!(se_sec_torque_active.lt(se_isometric_torque),
+            se_bh * (se_isometric_torque - t88) / (t88 + p.se_mvsh *
+            se_isometric_torque), ::lanes::branch!(t90.lt(t91), - (t89 * (t90 /
+            (se_lengthening_pole - t90))), - (t89 * (d.pole_continuation_0 + (t90 - t91)
+            / (se_lengthening_pole * d.pole_continuation_1))))), y[VELOCITY_SHOULDER]
+        );
+        let se_sec_torque = R::select(ph[SE].active, se_sec_torque_active, R::ZERO);
+        let se_pec_torque = d.se_k1pec * (-1.0 + e58) - p.se_pesl_nm_per_rad * t37;
+        let se_torque = se_sec_torque + se_pec_torque;
+        let sf_activation = ::lanes::branch!(
+            ph[SF].active, ph[SF].base + ph[SF].amp * e59, R::ZERO
+        );
+        let sf_sec_torque_active = sf_activation * d.sf_k1sec
+            * (-1.0 + R::select(ph[SF].active, e60, R::ONE));
+        let t92 = p.sf_mmax_nm
+            * (sf_activation
+                * (R::select(ph[SF].active, e61, R::ZERO) + p.sf_mxsl_per_rad * t38));
+        let sf_isometric_torque = ::lanes::Scalar::<R>::lift(d.sf_mh_floor).max(t92);
+        let sf_bh = p.sf_mvsh
+            * (p.sf_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
+        let t93 = R::ZERO.max(sf_sec_torque_active);
+        let t94 = p.mvshl * sf_bh;
+        let t95 = sf_sec_torque_active - sf_isometric_torque;
+        let sf_lengthening_pole = d.mvml_minus_1
+            * (sf_isometric_torque * d.sf_pole_shape);
+        let t96 = p.lengthening_pole_fraction * sf_lengthening_pole;
+        let sf_cc_velocity = ::lanes::branch!(
+            ph[SF].active, ::lanes::branch!(sf_sec_torque_active.lt(sf_isometric_torque),
+            sf_bh * (sf_isometric_torque - t93) / (t93 + p.sf_mvsh *
+            sf_isometric_torque), ::lanes::branch!(t95.lt(t96), - (t94 * (t95 /
+            (sf_lengthening_pole - t95))), - (t94 * (d.pole_continuation_0 + (t95 - t96)
+            / (d.pole_continuation_1 * sf_lengthening_pole))))), - y[VELOCITY_SHOULDER]
+        );
+        let sf_sec_torque = R::select(ph[SF].active, sf_sec_torque_active, R::ZERO);
+        let sf_pec_torque = d.sf_k1pec * (-1.0 + e62) + p.sf_pesl_nm_per_rad * t37;
+        let sf_torque = sf_sec_torque + sf_pec_torque;
+        let ee_activation = ::lanes::branch!(
+            ph[EE].active, ph[EE].base + ph[EE].amp * e63, R::ZERO
+        );
+        let ee_sec_torque_active = ee_activation * d.ee_k1sec
+            * (-1.0 + R::select(ph[EE].active, e64, R::ONE));
+        let t97 = p.ee_mmax_nm
+            * (ee_activation
+                * (R::select(ph[EE].active, e65, R::ZERO) + p.ee_mxsl_per_rad * t39));
+        let ee_isometric_torque = ::lanes::Scalar::<R>::lift(d.ee_mh_floor).max(t97);
+        let ee_bh = p.ee_mvsh
+            * (p.ee_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
+        let t98 = R::ZERO.max(ee_sec_torque_active);
+        let t99 = p.mvshl * ee_bh;
+        let t100 = ee_sec_torque_active - ee_isometric_torque;
+        let ee_lengthening_pole = d.mvml_minus_1
+            * (ee_isometric_torque * d.ee_pole_shape);
+        let t101 = p.lengthening_pole_fraction * ee_lengthening_pole;
+        let ee_cc_velocity = ::lanes::branch!(
+            ph[EE].active, ::lanes::branch!(ee_sec_torque_active.lt(ee_isometric_torque),
+            ee_bh * (ee_isometric_torque - t98) / (t98 + p.ee_mvsh *
+            ee_isometric_torque), ::lanes::branch!(t100.lt(t101), - (t99 * (t100 /
+            (ee_lengthening_pole - t100))), - (t99 * (d.pole_continuation_0 + (t100 -
+            t101) / (d.pole_continuation_1 * ee_lengthening_pole))))), y[VELOCITY_ELBOW]
+        );
+        let ee_sec_torque = R::select(ph[EE].active, ee_sec_torque_active, R::ZERO);
+        let ee_pec_torque = d.ee_k1pec * (-1.0 + e66) - p.ee_pesl_nm_per_rad * t40;
+        let ee_torque = ee_sec_torque + ee_pec_torque;
+        let ef_activation = ::lanes::branch!(
+            ph[EF].active, ph[EF].base + ph[EF].amp * e67, R::ZERO
+        );
+        let ef_sec_torque_active = ef_activation * d.ef_k1sec
+            * (-1.0 + R::select(ph[EF].active, e68, R::ONE));
+        let t102 = p.ef_mmax_nm
+            * (ef_activation
+                * (R::select(ph[EF].active, e69, R::ZERO) + p.ef_mxsl_per_rad * t41));
+        let ef_isometric_torque = ::lanes::Scalar::<R>::lift(d.ef_mh_floor).max(t102);
+        let ef_bh = p.ef_mvsh
+            * (p.ef_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
+        let t103 = R::ZERO.max(ef_sec_torque_active);
+        let t104 = p.mvshl * ef_bh;
+        let t105 = ef_sec_torque_active - ef_isometric_torque;
+        let ef_lengthening_pole = d.mvml_minus_1
+            * (ef_isometric_torque * d.ef_pole_shape);
+        let t106 = p.lengthening_pole_fraction * ef_lengthening_pole;
+        let ef_cc_velocity = ::lanes::branch!(
+            ph[EF].active, ::lanes::branch!(ef_sec_torque_active.lt(ef_isometric_torque),
+            ef_bh * (ef_isometric_torque - t103) / (t103 + p.ef_mvsh *
+            ef_isometric_torque), ::lanes::branch!(t105.lt(t106), - (t104 * (t105 /
+            (ef_lengthening_pole - t105))), - (t104 * (d.pole_continuation_0 + (t105 -
+            t106) / (d.pole_continuation_1 * ef_lengthening_pole))))), -
+            y[VELOCITY_ELBOW]
+        );
+        let ef_sec_torque = R::select(ph[EF].active, ef_sec_torque_active, R::ZERO);
+        let ef_pec_torque = d.ef_k1pec * (-1.0 + e70) + p.ef_pesl_nm_per_rad * t40;
+        let ef_torque = ef_sec_torque + ef_pec_torque;
+        let wf_activation = ::lanes::branch!(
+            ph[WF].active, ph[WF].base + ph[WF].amp * e71, R::ZERO
+        );
+        let wf_sec_torque_active = wf_activation * d.wf_k1sec
+            * (-1.0 + R::select(ph[WF].active, e72, R::ONE));
+        let t107 = p.wf_mmax_nm
+            * (wf_activation
+                * (R::select(ph[WF].active, e73, R::ZERO) + p.wf_mxsl_per_rad * t42));
+        let wf_isometric_torque = ::lanes::Scalar::<R>::lift(d.wf_mh_floor).max(t107);
+        let wf_bh = p.wf_mvsh
+            * (p.wf_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
+        let t108 = R::ZERO.max(wf_sec_torque_active);
+        let t109 = p.mvshl * wf_bh;
+        let t110 = wf_sec_torque_active - wf_isometric_torque;
+        let wf_lengthening_pole = d.mvml_minus_1
+            * (wf_isometric_torque * d.wf_pole_shape);
+        let t111 = p.lengthening_pole_fraction * wf_lengthening_pole;
+        let wf_cc_velocity = ::lanes::branch!(
+            ph[WF].active, ::lanes::branch!(wf_sec_torque_active.lt(wf_isometric_torque),
+            wf_bh * (wf_isometric_torque - t108) / (t108 + p.wf_mvsh *
+            wf_isometric_torque), ::lanes::branch!(t110.lt(t111), - (t109 * (t110 /
+            (wf_lengthening_pole - t110))), - (t109 * (d.pole_continuation_0 + (t110 -
+            t111) / (d.pole_continuation_1 * wf_lengthening_pole))))), y[VELOCITY_WRIST]
+        );
+        let wf_sec_torque = R::select(ph[WF].active, wf_sec_torque_active, R::ZERO);
+        let wf_pec_torque = d.wf_k1pec * (-1.0 + e74) - p.wf_pesl_nm_per_rad * t43;
+        let wf_torque = wf_sec_torque + wf_pec_torque;
+        let we_activation = ::lanes::branch!(
+            ph[WE].active, ph[WE].base + ph[WE].amp * e75, R::ZERO
+        );
+        let we_sec_torque_active = we_activation * d.we_k1sec
+            * (-1.0 + R::select(ph[WE].active, e76, R::ONE));
+        let t112 = p.we_mmax_nm
+            * (we_activation
+                * (R::select(ph[WE].active, e77, R::ZERO) + p.we_mxsl_per_rad * t44));
+        let we_isometric_torque = ::lanes::Scalar::<R>::lift(d.we_mh_floor).max(t112);
+        let we_bh = p.we_mvsh
+            * (p.we_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
+        let t113 = R::ZERO.max(we_sec_torque_active);
+        let t114 = p.mvshl * we_bh;
+        let t115 = we_sec_torque_active - we_isometric_torque;
+        let we_lengthening_pole = d.mvml_minus_1
+            * (we_isometric_torque * d.we_pole_shape);
+        let t116 = p.lengthening_pole_fraction * we_lengthening_pole;
+        let we_cc_velocity = ::lanes::branch!(
+            ph[WE].active, ::lanes::branch!(we_sec_torque_active.lt(we_isometric_torque),
+            we_bh * (we_isometric_torque - t113) / (t113 + p.we_mvsh *
+            we_isometric_torque), ::lanes::branch!(t115.lt(t116), - (t114 * (t115 /
+            (we_lengthening_pole - t115))), - (t114 * (d.pole_continuation_0 + (t115 -
+            t116) / (d.pole_continuation_1 * we_lengthening_pole))))), -
+            y[VELOCITY_WRIST]
+        );
+        let we_sec_torque = R::select(ph[WE].active, we_sec_torque_active, R::ZERO);
+        let we_pec_torque = d.we_k1pec * (-1.0 + e78) + p.we_pesl_nm_per_rad * t43;
+        let we_torque = we_sec_torque + we_pec_torque;
+        let tl_activation = ::lanes::branch!(
+            ph[TL].active, ph[TL].base + ph[TL].amp * e79, R::ZERO
+        );
+        let tl_sec_torque_active = tl_activation * d.tl_k1sec
+            * (-1.0 + R::select(ph[TL].active, e80, R::ONE));
+        let t117 = p.tl_mmax_nm
+            * (tl_activation
+                * (R::select(ph[TL].active, e81, R::ZERO) + p.tl_mxsl_per_rad * t45));
+        let tl_isometric_torque = ::lanes::Scalar::<R>::lift(d.tl_mh_floor).max(t117);
+        let tl_bh = p.tl_mvsh
+            * (p.tl_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - tl_isometric_torque / p.tl_mmax_nm)));
+        let t118 = R::ZERO.max(tl_sec_torque_active);
+        let t119 = p.mvshl * tl_bh;
+        let t120 = tl_sec_torque_active - tl_isometric_torque;
+        let tl_lengthening_pole = d.mvml_minus_1
+            * (tl_isometric_torque * d.tl_pole_shape);
+        let t121 = p.lengthening_pole_fraction * tl_lengthening_pole;
+        let tl_cc_velocity = ::lanes::branch!(
+            ph[TL].active, ::lanes::branch!(tl_sec_torque_active.lt(tl_isometric_torque),
+            tl_bh * (tl_isometric_torque - t118) / (t118 + p.tl_mvsh *
+            tl_isometric_torque), ::lanes::branch!(t120.lt(t121), - (t119 * (t120 /
+            (tl_lengthening_pole - t120))), - (t119 * (d.pole_continuation_0 + (t120 -
+            t121) / (d.pole_continuation_1 * tl_lengthening_pole))))),
+            tl_angular_velocity
+        );
+        let tl_sec_torque = R::select(ph[TL].active, tl_sec_torque_active, R::ZERO);
+        let tl_pec_torque = d.tl_k1pec * (-1.0 + e82) - p.tl_pesl_nm_per_rad * t46;
+        let tl_torque = tl_sec_torque + tl_pec_torque;
+        let bl_activation = ::lanes::branch!(
+            ph[BL].active, ph[BL].base + ph[BL].amp * e83, R::ZERO
+        );
+        let bl_sec_torque_active = bl_activation * d.bl_k1sec
+            * (-1.0 + R::select(ph[BL].active, e84, R::ONE));
+        let t122 = p.bl_mmax_nm
+            * (bl_activation
+                * (R::select(ph[BL].active, e85, R::ZERO) + p.bl_mxsl_per_rad * t47));
+        let bl_isometric_torque = ::lanes::Scalar::<R>::lift(d.bl_mh_floor).max(t122);
+        let bl_bh = p.bl_mvsh
+            * (p.bl_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - bl_isometric_torque / p.bl_mmax_nm)));
+        let t123 = R::ZERO.max(bl_sec_torque_active);
+        let t124 = p.mvshl * bl_bh;
+        let t125 = bl_sec_torque_active - bl_isometric_torque;
+        let bl_lengthening_pole = d.mvml_minus_1
+            * (bl_isometric_torque * d.bl_pole_shape);
+        let t126 = p.lengthening_pole_fraction * bl_lengthening_pole;
+        let bl_cc_velocity = ::lanes::branch!(
+            ph[BL].active, ::lanes::branch!(bl_sec_torque_active.lt(bl_isometric_torque),
+            bl_bh * (bl_isometric_torque - t123) / (t123 + p.bl_mvsh *
+            bl_isometric_torque), ::lanes::branch!(t125.lt(t126), - (t124 * (t125 /
+            (bl_lengthening_pole - t125))), - (t124 * (d.pole_continuation_0 + (t125 -
+            t126) / (d.pole_continuation_1 * bl_lengthening_pole))))), -
+            bl_angular_velocity
+        );
+        let bl_sec_torque = R::select(ph[BL].active, bl_sec_torque_active, R::ZERO);
+        let bl_pec_torque = d.bl_k1pec * (-1.0 + e86) + p.bl_pesl_nm_per_rad * t48;
+        let bl_torque = bl_sec_torque + bl_pec_torque;
+        let shoulder_muscle_torque = p.tl_shoulder_ratio * tl_torque
+            + (se_torque - sf_torque) - p.bl_shoulder_ratio * bl_torque;
+        let elbow_muscle_torque = p.tl_elbow_ratio * tl_torque + (ee_torque - ef_torque)
+            - p.bl_elbow_ratio * bl_torque;
+        let wrist_muscle_torque = wf_torque - we_torque;
+        let t127 = shoulder_muscle_torque
+            - p.shoulder_viscosity_nm_s_per_rad * y[VELOCITY_SHOULDER]
+            - (t17 * t28
+                + (t16 * (t15 + t24)
+                    + (t18 * t27
+                        + (t13 * (-2.0 * t11 + -2.0 * t12 + t24)
+                            + y[VELOCITY_ELBOW] * y[VELOCITY_ELBOW] * t26) - t17 * t23)))
+            - (-(d.k12 * t19) - d.k10 * (p.upper_arm_cm_from_proximal_m * s6)
+                - d.k11 * t19 + t31 + t33 + t34);
+        let t128 = elbow_muscle_torque
+            - p.elbow_viscosity_nm_s_per_rad * y[VELOCITY_ELBOW]
+            - (t16 * t28
+                + (t29
+                    + (t13 * t26
+                        + (d.k2 * t3 * s4
+                            + (t3 * d.k5 * s4 + (-2.0 * t20 - t14 * t18))))))
+            - (t31 + t33 + t34) - t127 * t50;
+        let wrist_acceleration = 1.0
+            / (d.mass_22 - mass_00 * t51.powi(2) - t52 * t54.powi(2))
+            * (t32
+                + (wrist_muscle_torque
+                    - p.wrist_viscosity_nm_s_per_rad * y[VELOCITY_WRIST]
+                    - (t16 * t27 + (t29 + (d.k8 * (t1 * t2) * s5 - t20)) - t13 * t23))
+                - t127 * t51 - t54 * t128);
+        let elbow_acceleration = t53 * t128 - t54 * wrist_acceleration;
+        let shoulder_acceleration = t127 * t49 - t50 * elbow_acceleration
+            - t51 * wrist_acceleration;
+        dy[ANGLE_SHOULDER] = y[VELOCITY_SHOULDER];
+        dy[ANGLE_ELBOW] = y[VELOCITY_ELBOW];
+        dy[ANGLE_WRIST] = y[VELOCITY_WRIST];
+        dy[VELOCITY_SHOULDER] = shoulder_acceleration;
+        dy[VELOCITY_ELBOW] = elbow_acceleration;
+        dy[VELOCITY_WRIST] = wrist_acceleration;
+        dy[CC_SE] = se_cc_velocity;
+        dy[CC_SF] = sf_cc_velocity;
+        dy[CC_EE] = ee_cc_velocity;
+        dy[CC_EF] = ef_cc_velocity;
+        dy[CC_WF] = wf_cc_velocity;
+        dy[CC_WE] = we_cc_velocity;
+        dy[CC_TL] = tl_cc_velocity;
+        dy[CC_BL] = bl_cc_velocity;
+    }
     /// ∂f/∂y, column-major (`jac[JAC_<row>_BY_<column>]`, `JAC_…` = row + column · DIM).
     /// Only the structural non-zeros are written: `jac` must arrive zeroed.
     #[inline]

@@ -84,7 +84,7 @@ macro_rules! generated_model {
                     }
                 };
             }
-            scalar_kernel!(ScalarRhs, rhs_inline, DIM);
+            scalar_kernel!(ScalarRhs, rhs_one_throw_inline, DIM);
             scalar_kernel!(ScalarJacobian, jacobian_inline, DIM * DIM);
             scalar_kernel!(ScalarTimeDerivative, time_derivative_inline, DIM);
             scalar_kernel!(ScalarMuscleTorques, muscle_torques_inline, N_MUSCLES);
