@@ -2,17 +2,19 @@
 //!
 //! Each kernel is a straight line of IEEE `+ - * /`, comparisons turned into selects,
 //! and integer bit operations on the `f64` representation (add, sub, and, or, xor,
-//! logical shifts: all of them exist on packed 64-bit lanes in SSE2). There is no
+//! logical shifts: all of them exist on packed 64-bit lanes in SSE2), plus, in `exp`,
+//! loads from a 128-entry table at an index made of those bits. There is no
 //! `mul_add`, no `f64 <-> i64` conversion (the magic-number trick replaces it: the
 //! packed conversions need AVX-512DQ) and no libm call. Rust never contracts `a * b + c`
 //! into an FMA, so every kernel gives the same bits on every x86-64 target and for
 //! every lane count: the lane methods of [`crate::F64s`] call these same functions
 //! lane by lane inside a loop that LLVM vectorises.
 //!
-//! The algorithms follow fdlibm/musl (same reductions and polynomial coefficients)
-//! with their data-dependent branches replaced by unconditional work: the extra
-//! reduction rounds of `sin_cos` always run, special cases are patched in by selects at
-//! the end.
+//! `ln` and `sin_cos` follow fdlibm/musl (same reductions and polynomial coefficients),
+//! `exp` Tang's table-driven reduction (as musl's exp does, with its own table and
+//! Taylor coefficients); their data-dependent branches are replaced by unconditional
+//! work: the extra reduction rounds of `sin_cos` always run, special cases are patched
+//! in by selects at the end.
 
 // The polynomial and pi/2 constants keep the digits fdlibm publishes them with, so
 // that they can be checked against the source; they parse to the intended doubles.
@@ -41,66 +43,66 @@ const EXP_HI: f64 = 710.0;
 /// to zero anyway.
 const EXP_LO: f64 = -746.0;
 
-// Taylor coefficients 1/k!, k = 2..=13. On |r| <= ln2/2 the truncation error is
-// r^14/14! < 5e-18, well below half an ulp of the result (>= 0.7).
+// Taylor coefficients 1/k!, k = 2..=5. On |r| <= ln2/256 (+ the rounding of `k`) the
+// truncation error is r^6/6! < 6e-19, under 0.003 ulp of the result (>= 1/sqrt(2)).
 const E2: f64 = 1.0 / 2.0;
 const E3: f64 = 1.0 / 6.0;
 const E4: f64 = 1.0 / 24.0;
 const E5: f64 = 1.0 / 120.0;
-const E6: f64 = 1.0 / 720.0;
-const E7: f64 = 1.0 / 5_040.0;
-const E8: f64 = 1.0 / 40_320.0;
-const E9: f64 = 1.0 / 362_880.0;
-const E10: f64 = 1.0 / 3_628_800.0;
-const E11: f64 = 1.0 / 39_916_800.0;
-const E12: f64 = 1.0 / 479_001_600.0;
-const E13: f64 = 1.0 / 6_227_020_800.0;
 
-/// `e^x`: `x = n ln2 + r`, `|r| <= ln2/2`, `e^r` by a degree-13 Taylor polynomial,
-/// then `* 2^n` as two exact power-of-two factors so that subnormal results are
-/// rounded once and `n = 1024` does not need an exponent field of 2047.
+/// log2 of the table's size: `x = (128 n + i) ln2/128 + r`.
+const EXP_TABLE_BITS: u32 = 7;
+const EXP_TABLE_SIZE: usize = 1 << EXP_TABLE_BITS;
+/// `128 / ln 2` (an exact power-of-two scaling of `LOG2_E`).
+const EXP_INV_STEP: f64 = LOG2_E * EXP_TABLE_SIZE as f64;
+/// `ln2/128` split as `LN2_HI`, `LN2_LO` are (exact scalings): `k * EXP_STEP_HI` is exact
+/// for `|k| < 2^21`, and `|k| <= 746 * 185 < 2^18`.
+const EXP_STEP_HI: f64 = LN2_HI / EXP_TABLE_SIZE as f64;
+const EXP_STEP_LO: f64 = LN2_LO / EXP_TABLE_SIZE as f64;
+
+/// `[hi, tail]` with `2^(i/128) = hi (1 + tail)`, `hi` the nearest double: computed when
+/// the crate compiles, in double-double arithmetic (about 100 bits), from `ln 2`.
+static EXP_TABLE: [[f64; 2]; EXP_TABLE_SIZE] = table::exp_table();
+
+/// `e^x`: `x = (128 n + i) ln2/128 + r` with `|r| <= ln2/256`, so
+/// `e^x = 2^n 2^(i/128) e^r`: `2^(i/128)` from a 128-entry table (value and relative
+/// tail), `e^r - 1` by a degree-5 Taylor polynomial, then `* 2^n` as two exact
+/// power-of-two factors so that subnormal results are rounded once and `n = 1024` does
+/// not need an exponent field of 2047. The table replaced a degree-13 polynomial on
+/// `|r| <= ln2/2` (issue "Throws per second, second push"): 21 floating-point operations
+/// instead of 43, for two loads, and still within 1 ulp (lanes/tests/accuracy.rs).
 #[inline(always)]
 pub(crate) fn exp(x: f64) -> f64 {
     let nan = x.is_nan();
     let x = if x > EXP_HI { EXP_HI } else { x };
     let x = if x < EXP_LO { EXP_LO } else { x };
 
-    let t = x * LOG2_E + SHIFT;
-    let n = t - SHIFT;
-    // Cody-Waite: x - n*LN2_HI is exact, the second step rounds once; `rc` is its
-    // rounding error (Fast2Sum, |r_hi| >= |lo|), so r + rc = x - n ln2 to ~2^-75.
-    let r_hi = x - n * LN2_HI;
-    let lo = n * LN2_LO;
-    let r = r_hi - lo;
-    let rc = (r_hi - r) - lo;
+    let t = x * EXP_INV_STEP + SHIFT;
+    let k = t - SHIFT;
+    // Cody-Waite: x - k*EXP_STEP_HI is exact (the product by the trailing zeros of
+    // EXP_STEP_HI, the difference by Sterbenz's lemma); the second step rounds once, an
+    // error below 2^-61 of |r| <= 0.0028, far under the final rounding.
+    let r = (x - k * EXP_STEP_HI) - k * EXP_STEP_LO;
 
-    // e^r = 1 + r + r^2 h(r), h by Estrin's scheme (shorter dependency chain than
-    // Horner, which matters for the scalar function).
+    // k + 2048*128 >= 0 in the low bits of t: the table index is its low 7 bits, the
+    // rest is n + 2048 in [971, 3073] (logical shifts only: SSE2 has no packed 64-bit
+    // arithmetic shift).
+    let b = t
+        .to_bits()
+        .wrapping_sub(SHIFT_BITS)
+        .wrapping_add(2048 << EXP_TABLE_BITS);
+    let [hi, tail] = EXP_TABLE[(b as usize) & (EXP_TABLE_SIZE - 1)];
+    let m = b >> EXP_TABLE_BITS;
+
+    // 2^(i/128) e^r = hi (1 + tail + (e^r - 1)) to ~2^-65: one rounding that matters, the
+    // last addition, so the result is within about 0.51 ulp before scaling.
     let r2 = r * r;
-    let r4 = r2 * r2;
-    let r8 = r4 * r4;
-    let a = E2 + r * E3;
-    let b = E4 + r * E5;
-    let c = E6 + r * E7;
-    let d = E8 + r * E9;
-    let e = E10 + r * E11;
-    let f = E12 + r * E13;
-    let ab = a + r2 * b;
-    let cd = c + r2 * d;
-    let ef = e + r2 * f;
-    let h = (ab + r4 * cd) + r8 * ef;
-    // 1 + r as the exact pair (s, e) (Fast2Sum, 1 >= |r|): the only rounding left that
-    // is not far below the final one is the last addition, so the result is within
-    // about 0.51 ulp before scaling.
-    let s = 1.0 + r;
-    let e = (1.0 - s) + r;
-    let p = s + (e + (rc + r2 * h));
+    let q = tail + (r + r2 * ((E2 + r * E3) + r2 * (E4 + r * E5)));
+    let p = hi + hi * q;
 
-    // n + 2048 in [972, 3072]; n = n1 + n2 with n1 = floor(n/2), built with logical
-    // shifts only (SSE2 has no packed 64-bit arithmetic shift).
-    let b = t.to_bits().wrapping_sub(SHIFT_BITS).wrapping_add(2048);
-    let e1 = (b >> 1).wrapping_sub(1); // n1 + 1023
-    let e2 = b.wrapping_sub(b >> 1).wrapping_sub(1); // n2 + 1023
+    // 2^n = 2^n1 2^n2, n1 = floor(n/2).
+    let e1 = (m >> 1).wrapping_sub(1); // n1 + 1023
+    let e2 = m.wrapping_sub(m >> 1).wrapping_sub(1); // n2 + 1023
     let s1 = f64::from_bits(e1 << 52);
     let s2 = f64::from_bits(e2 << 52);
     let y = (p * s1) * s2;
@@ -108,6 +110,115 @@ pub(crate) fn exp(x: f64) -> f64 {
         f64::NAN
     } else {
         y
+    }
+}
+
+/// The table of [`exp`], built once by the compiler (`const fn`).
+mod table {
+    use super::EXP_TABLE_SIZE;
+
+    /// A double-double `hi + lo`, `|lo| <= ulp(hi)/2`: only to build the table.
+    #[derive(Clone, Copy)]
+    struct DoubleDouble(f64, f64);
+
+    /// `ln 2` as a double-double: `LN_2` is its nearest double (`0x3fe62e42fefa39ef`),
+    /// the rest `0x3c7abc9e3b39803f`.
+    const LN2_DD: DoubleDouble =
+        DoubleDouble(std::f64::consts::LN_2, 2.319_046_813_846_299_558_42e-17);
+
+    /// `a + b` exactly as a double-double, `|a| >= |b|` (Fast2Sum).
+    const fn quick_two_sum(a: f64, b: f64) -> DoubleDouble {
+        let s = a + b;
+        DoubleDouble(s, b - (s - a))
+    }
+
+    /// `a + b` exactly as a double-double (Knuth's TwoSum).
+    const fn two_sum(a: f64, b: f64) -> DoubleDouble {
+        let s = a + b;
+        let bb = s - a;
+        DoubleDouble(s, (a - (s - bb)) + (b - bb))
+    }
+
+    /// `a * b` exactly as a double-double (Dekker's product; no FMA).
+    const fn two_prod(a: f64, b: f64) -> DoubleDouble {
+        const fn split(a: f64) -> (f64, f64) {
+            let c = 134_217_729.0 * a; // 2^27 + 1
+            let hi = c - (c - a);
+            (hi, a - hi)
+        }
+        let p = a * b;
+        let (ah, al) = split(a);
+        let (bh, bl) = split(b);
+        DoubleDouble(p, ((ah * bh - p) + ah * bl + al * bh) + al * bl)
+    }
+
+    const fn dd_add(a: DoubleDouble, b: DoubleDouble) -> DoubleDouble {
+        let s = two_sum(a.0, b.0);
+        quick_two_sum(s.0, s.1 + (a.1 + b.1))
+    }
+
+    const fn dd_mul(a: DoubleDouble, b: DoubleDouble) -> DoubleDouble {
+        let p = two_prod(a.0, b.0);
+        quick_two_sum(p.0, p.1 + (a.0 * b.1 + a.1 * b.0))
+    }
+
+    /// `a / d` for a small integer `d`.
+    const fn dd_div(a: DoubleDouble, d: f64) -> DoubleDouble {
+        let q1 = a.0 / d;
+        let p = two_prod(q1, d);
+        let q2 = (((a.0 - p.0) - p.1) + a.1) / d;
+        quick_two_sum(q1, q2)
+    }
+
+    /// `2^(i/128)` for every `i`, as `e^(i ln2/128)` by its Taylor series in double-double
+    /// arithmetic: on `[0, ln2)` 28 terms leave a truncation error below 1e-35.
+    pub(super) const fn exp_table() -> [[f64; 2]; EXP_TABLE_SIZE] {
+        let mut table = [[0.0; 2]; EXP_TABLE_SIZE];
+        let mut i = 0;
+        while i < EXP_TABLE_SIZE {
+            let a = dd_div(
+                dd_mul(LN2_DD, DoubleDouble(i as f64, 0.0)),
+                EXP_TABLE_SIZE as f64,
+            );
+            let mut sum = DoubleDouble(1.0, 0.0);
+            let mut term = DoubleDouble(1.0, 0.0);
+            let mut k = 1;
+            while k < 28 {
+                term = dd_div(dd_mul(term, a), k as f64);
+                sum = dd_add(sum, term);
+                k += 1;
+            }
+            table[i] = [sum.0, sum.1 / sum.0];
+            i += 1;
+        }
+        table
+    }
+
+    #[cfg(test)]
+    mod tests {
+        use super::*;
+
+        /// Each entry squared is the entry of twice its index (times 2 past 128), to
+        /// double-double precision: with `2^0` and `2^(64/128)` pinned this fixes every
+        /// entry, since repeated squaring takes each index to 64.
+        #[test]
+        fn the_table_holds_two_to_the_i_over_128() {
+            let t = &crate::kernels::EXP_TABLE;
+            assert_eq!(t[0], [1.0, 0.0]);
+            assert_eq!(t[64][0], std::f64::consts::SQRT_2);
+            let value = |i: usize| quick_two_sum(t[i][0], t[i][0] * t[i][1]);
+            for i in 0..EXP_TABLE_SIZE {
+                let square = dd_mul(value(i), value(i));
+                let j = 2 * i % EXP_TABLE_SIZE;
+                let scale = if 2 * i >= EXP_TABLE_SIZE { 2.0 } else { 1.0 };
+                let want = dd_mul(value(j), DoubleDouble(scale, 0.0));
+                let diff = (square.0 - want.0) + (square.1 - want.1);
+                assert!(
+                    diff.abs() < 1e-30,
+                    "entry {i}: its square is {diff:e} off entry {j}"
+                );
+            }
+        }
     }
 }
 

@@ -301,7 +301,7 @@ fn powi_is_repeated_multiplication() {
 /// fails here. Changing a kernel on purpose means updating `GOLDEN`.
 #[test]
 fn results_are_the_same_on_every_target() {
-    const GOLDEN: u64 = 0x56e4207d578cd4d2;
+    const GOLDEN: u64 = 0x799e311e3b85f6e7;
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let mut eat = |x: F64s<8>| {
         for v in x.0 {
