@@ -55,8 +55,8 @@ const EXP_TABLE_BITS: u32 = 7;
 const EXP_TABLE_SIZE: usize = 1 << EXP_TABLE_BITS;
 /// `128 / ln 2` (an exact power-of-two scaling of `LOG2_E`).
 const EXP_INV_STEP: f64 = LOG2_E * EXP_TABLE_SIZE as f64;
-/// `ln2/128` split as `LN2_HI`, `LN2_LO` are (exact scalings): `k * EXP_STEP_HI` is exact
-/// for `|k| < 2^21`, and `|k| <= 746 * 185 < 2^18`.
+/// `ln2/128` in two parts, `LN2_HI` and `LN2_LO` scaled exactly: `k * EXP_STEP_HI` is
+/// exact for `|k| < 2^21`, and `|k| <= 746 * 185 < 2^18`.
 const EXP_STEP_HI: f64 = LN2_HI / EXP_TABLE_SIZE as f64;
 const EXP_STEP_LO: f64 = LN2_LO / EXP_TABLE_SIZE as f64;
 
@@ -132,13 +132,6 @@ mod table {
         DoubleDouble(s, b - (s - a))
     }
 
-    /// `a + b` exactly as a double-double (Knuth's TwoSum).
-    const fn two_sum(a: f64, b: f64) -> DoubleDouble {
-        let s = a + b;
-        let bb = s - a;
-        DoubleDouble(s, (a - (s - bb)) + (b - bb))
-    }
-
     /// `a * b` exactly as a double-double (Dekker's product; no FMA).
     const fn two_prod(a: f64, b: f64) -> DoubleDouble {
         const fn split(a: f64) -> (f64, f64) {
@@ -153,8 +146,8 @@ mod table {
     }
 
     const fn dd_add(a: DoubleDouble, b: DoubleDouble) -> DoubleDouble {
-        let s = two_sum(a.0, b.0);
-        quick_two_sum(s.0, s.1 + (a.1 + b.1))
+        let (s, e) = super::two_sum(a.0, b.0);
+        quick_two_sum(s, e + (a.1 + b.1))
     }
 
     const fn dd_mul(a: DoubleDouble, b: DoubleDouble) -> DoubleDouble {
@@ -308,9 +301,10 @@ const C6: f64 = -1.135_964_755_778_819_482_65e-11;
 /// `1e-19` absolute; larger arguments give NaN.
 pub(crate) const SIN_COS_MAX: f64 = 4_194_304.0;
 
-/// `a + b = s + e` exactly (Knuth's TwoSum, no condition on the magnitudes).
+/// `a + b = s + e` exactly (Knuth's TwoSum, no condition on the magnitudes). `const`
+/// for the table of [`exp`], built with it.
 #[inline(always)]
-fn two_sum(a: f64, b: f64) -> (f64, f64) {
+const fn two_sum(a: f64, b: f64) -> (f64, f64) {
     let s = a + b;
     let bb = s - a;
     let e = (a - (s - bb)) + (b - bb);
