@@ -258,7 +258,7 @@ pub fn diffsol_throw(
 ) -> Result<(Throw, Work), String> {
     let pieces = model_pieces(model, &model.schedule);
     let times = sample_times(model, 1);
-    let mut system = ArmSystem::new(arm.clone(), pieces);
+    let mut system = ArmSystem::new(model, arm.clone(), pieces);
     let mut y = initial_state(model);
     let mut states = Vec::with_capacity(times.len() * DIM);
     let mut work = Work::default();
@@ -456,7 +456,7 @@ pub fn rk4<S: System, const N: usize>(
 /// One throw with RK4 at fixed step `h`, judged by `judge`.
 pub fn rk4_throw(model: &Model, arm: &Arm, h: f64) -> Result<(Throw, Work), String> {
     let times = sample_times(model, 1);
-    let mut system = ArmSystem::new(arm.clone(), model_pieces(model, &model.schedule));
+    let mut system = ArmSystem::new(model, arm.clone(), model_pieces(model, &model.schedule));
     let mut y: [f64; DIM] = initial_state(model).try_into().unwrap();
     let mut states = Vec::with_capacity(times.len() * DIM);
     let evals = rk4(&mut system, 0.0, &mut y, model.end_time_s, h, &times, |y| {
