@@ -1,11 +1,13 @@
 //! Work–precision against an established solver: this project's Rosenbrock methods
 //! (Rodas5P, Rodas4, Rosenbrock23) and diffsol's BDF, TR-BDF2 and ESDIRK34 (with our exact
 //! Jacobian) and Tsit45 (explicit), on HIRES and on one throw of the bundled arm; plus
-//! classical RK4 at fixed steps on the throw. See docs/performance.md, "Against an
-//! established solver".
+//! classical RK4 at fixed steps on the throw; then a batch of varied throws (the measure
+//! of the throughput targets: the worst throw of the batch, not the optimum). See
+//! docs/performance.md, "Against an established solver".
 //!
 //! ```text
 //! cargo run --release --features compare --example work_precision_arm
+//! cargo run --release --features compare --example work_precision_arm -- varied [N]   # the batch only
 //! ```
 //!
 //! Every time is the best of repeated runs (at least `MIN_RUNS`, and at least
@@ -743,6 +745,132 @@ fn print_ratios(rows: &[Row], ours: &[Solver], targets: &[f64], unit: &str) {
 }
 
 // ---------------------------------------------------------------------------------------
+// Varied throws: the measure of the throughput targets.
+
+/// Throws of the varied batch: the thesis optimum with every onset and offset moved by
+/// up to ±20 ms, as `throwsim bench` makes them (`study::batch::varied`, fixed seed).
+pub const VARIED_THROWS: usize = 64;
+
+/// Each throw of `models` with `run`; the worst range error against `reference` (m) and
+/// the mean work per throw, or the first failure.
+fn over_batch(
+    models: &[Model],
+    reference: &[f64],
+    run: impl Fn(&Model) -> Result<(Throw, Work), String>,
+) -> Result<(f64, Work), String> {
+    let mut worst: f64 = 0.0;
+    let mut sum = Work::default();
+    for (i, (m, r)) in models.iter().zip(reference).enumerate() {
+        let (t, w) = run(m).map_err(|e| format!("throw {i}: {e}"))?;
+        worst = worst.max((t.range_m - r).abs());
+        sum += w;
+    }
+    Ok((worst, mean_work(sum, models.len())))
+}
+
+fn mean_work(sum: Work, n: usize) -> Work {
+    Work {
+        steps: sum.steps / n,
+        rejected: sum.rejected / n,
+        rhs_evals: sum.rhs_evals / n,
+        jacobians: sum.jacobians / n,
+        lu: sum.lu / n,
+    }
+}
+
+/// The work-precision rows of the varied batch: time per throw (best of the timed runs of
+/// the whole batch, divided by its size), worst range error over the batch.
+fn varied_rows(model: &Model, arm: &Arm, n: usize, solvers: &[Solver], tols: &[f64]) -> Vec<Row> {
+    let models = runtime::study::batch::varied(model, n, 0.02);
+    let refs: Vec<&Model> = models.iter().collect();
+    let reference: Vec<f64> = models
+        .iter()
+        .map(|m| {
+            our_throw(m, arm, Method::Rodas5P, 1e-12)
+                .expect("reference throw")
+                .range_m
+        })
+        .collect();
+    let mut rows = Vec::new();
+    for &s in solvers {
+        for &rtol in tols {
+            let (seconds, r) = time(
+                || match s {
+                    Solver::Ours(m) => over_batch(&models, &reference, |x| {
+                        our_throw(x, arm, m, rtol).map(|t| {
+                            let w = our_work(&t.work);
+                            (t, w)
+                        })
+                    }),
+                    Solver::OursLanes(m) => {
+                        let solver = Rosenbrock::new(m, Options::with_rtol(rtol));
+                        let mut worst: f64 = 0.0;
+                        let mut sum = Work::default();
+                        let all = runtime::simulate::lanes::simulate_many(&refs, &solver);
+                        all.into_iter()
+                            .zip(&reference)
+                            .enumerate()
+                            .try_for_each(|(i, (t, r))| {
+                                let t = t.map_err(|e| format!("throw {i}: {e}"))?;
+                                worst = worst.max((t.range_m - r).abs());
+                                sum += our_work(&t.work);
+                                Ok::<(), String>(())
+                            })
+                            .map(|()| (worst, mean_work(sum, n)))
+                    }
+                    Solver::Diffsol(m, j) => {
+                        over_batch(&models, &reference, |x| diffsol_throw(x, arm, m, j, rtol))
+                    }
+                    Solver::Rk4 => unreachable!("not run on the batch"),
+                },
+                30.0,
+            );
+            let (result, work) = match r {
+                Ok((worst, w)) => (Ok(worst), w),
+                Err(e) => (Err(e), Work::default()),
+            };
+            rows.push(Row {
+                solver: s,
+                tol: rtol,
+                result,
+                seconds: seconds / n as f64,
+                work,
+            });
+        }
+    }
+    rows
+}
+
+/// The varied batch against diffsol: what the issue's "≥ 3× the best diffsol
+/// configuration at the same error" is read on (the worst throw, not the optimum).
+fn varied_section(model: &Model, arm: &Arm, n: usize) {
+    println!(
+        "\n## {n} varied throws of the bundled arm (onsets and offsets ±20 ms), atol = rtol / 100\n"
+    );
+    println!("Error: the worst |range − reference| over the batch (m), each throw's reference ours Rodas5P at rtol 1e-12; throws/s = {n} / best time of the batch; work: means per throw. diffsol's TR-BDF2 and Tsit45, slower than its BDF at every error on the single throw, are left out.\n");
+    let tols = [1e-3, 3e-4, 1e-4, 5e-5, 3e-5, 1e-5, 3e-6, 1e-6, 1e-7];
+    let ours = [
+        Solver::OursLanes(Method::Rodas5P),
+        Solver::Ours(Method::Rodas5P),
+        Solver::Ours(Method::Rodas4),
+    ];
+    let mut solvers = ours.to_vec();
+    solvers.extend([
+        Solver::Diffsol(DsMethod::Bdf, JacMode::Cached),
+        Solver::Diffsol(DsMethod::Esdirk34, JacMode::Cached),
+    ]);
+    let rows = varied_rows(model, arm, n, &solvers, &tols);
+    print_rows(&rows, "worst range error [m]", "throws/s", |s| {
+        format!("{:.0}", 1.0 / s)
+    });
+    let targets = [1e-2, 1e-3, 1e-4, 1e-5, 1e-6];
+    println!("\nThrows/s at a worst range error (cheapest tolerance from which on every tighter one meets it):\n");
+    print_matched(&rows, &solvers, &targets, "m", true);
+    println!();
+    print_ratios(&rows, &ours, &targets, "m");
+}
+
+// ---------------------------------------------------------------------------------------
 
 fn main() {
     let (_, model) = model_spec::load_str(
@@ -751,6 +879,16 @@ fn main() {
     )
     .expect("the bundled arm loads");
     let arm = Arm::from_model(&model).expect("the compiled arm fits the bundled spec");
+    // `-- varied [N]`: only the varied batch (N throws, default `VARIED_THROWS`).
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let varied_n = args
+        .get(1)
+        .map(|a| a.parse().expect("N: a number of throws"))
+        .unwrap_or(VARIED_THROWS);
+    if args.first().map(String::as_str) == Some("varied") {
+        varied_section(&model, &arm, varied_n);
+        return;
+    }
 
     // --- HIRES -------------------------------------------------------------------------
     let hires_tols = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12];
@@ -892,4 +1030,6 @@ fn main() {
     }
     println!();
     print_ratios(&rows, &ours, &targets, "m");
+
+    varied_section(&model, &arm, varied_n);
 }
