@@ -98,7 +98,7 @@ fn bench(c: &mut Criterion) {
     // around the optimum, every activation time moved by up to ±20 ms. Criterion's
     // throughput line gives throws per second; the worst range error over the 1024 is
     // printed beside it.
-    let varied = runtime::study::batch::varied(&m, 1024, 0.02);
+    let varied = runtime::study::batch::varied(&m, 1024, runtime::study::batch::VARIED_JITTER_S);
     let refs: Vec<&model_spec::Model> = varied.iter().collect();
     let tight = solver(Method::Rodas5P, 1e-12);
     let exact: Vec<f64> = varied.iter().map(|v| one(v, &tight)).collect();

@@ -61,7 +61,7 @@ fn main() {
     // `work`: one pass each and no timing, for a machine too busy to time on.
     let timed = std::env::args().nth(2).as_deref() != Some("work");
     let (_, _, base) = model_spec::load_default().expect("the bundled arm loads");
-    let models = runtime::study::batch::varied(&base, n, 0.02);
+    let models = runtime::study::batch::varied(&base, n, runtime::study::batch::VARIED_JITTER_S);
     let refs: Vec<&Model> = models.iter().collect();
     let tight = throws(
         &refs,

@@ -751,37 +751,40 @@ fn print_ratios(rows: &[Row], ours: &[Solver], targets: &[f64], unit: &str) {
 /// up to ±20 ms, as `throwsim bench` makes them (`study::batch::varied`, fixed seed).
 pub const VARIED_THROWS: usize = 64;
 
-/// Each throw of `models` with `run`; the worst range error against `reference` (m) and
-/// the mean work per throw, or the first failure.
-fn over_batch(
-    models: &[Model],
+/// The worst range error (m) of a batch's throws against `reference`, in order, and the
+/// mean work per throw; or the first failure.
+fn worst_over(
+    throws: impl Iterator<Item = Result<(Throw, Work), String>>,
     reference: &[f64],
-    run: impl Fn(&Model) -> Result<(Throw, Work), String>,
 ) -> Result<(f64, Work), String> {
     let mut worst: f64 = 0.0;
     let mut sum = Work::default();
-    for (i, (m, r)) in models.iter().zip(reference).enumerate() {
-        let (t, w) = run(m).map_err(|e| format!("throw {i}: {e}"))?;
+    for (i, (thrown, r)) in throws.zip(reference).enumerate() {
+        let (t, w) = thrown.map_err(|e| format!("throw {i}: {e}"))?;
         worst = worst.max((t.range_m - r).abs());
         sum += w;
     }
-    Ok((worst, mean_work(sum, models.len())))
-}
-
-fn mean_work(sum: Work, n: usize) -> Work {
-    Work {
+    let n = reference.len();
+    let mean = Work {
         steps: sum.steps / n,
         rejected: sum.rejected / n,
         rhs_evals: sum.rhs_evals / n,
         jacobians: sum.jacobians / n,
         lu: sum.lu / n,
-    }
+    };
+    Ok((worst, mean))
+}
+
+/// One of our throws with its work, as the rows want it.
+fn with_work(t: Throw) -> (Throw, Work) {
+    let w = our_work(&t.work);
+    (t, w)
 }
 
 /// The work-precision rows of the varied batch: time per throw (best of the timed runs of
 /// the whole batch, divided by its size), worst range error over the batch.
 fn varied_rows(model: &Model, arm: &Arm, n: usize, solvers: &[Solver], tols: &[f64]) -> Vec<Row> {
-    let models = runtime::study::batch::varied(model, n, 0.02);
+    let models = runtime::study::batch::varied(model, n, runtime::study::batch::VARIED_JITTER_S);
     let refs: Vec<&Model> = models.iter().collect();
     let reference: Vec<f64> = models
         .iter()
@@ -796,31 +799,25 @@ fn varied_rows(model: &Model, arm: &Arm, n: usize, solvers: &[Solver], tols: &[f
         for &rtol in tols {
             let (seconds, r) = time(
                 || match s {
-                    Solver::Ours(m) => over_batch(&models, &reference, |x| {
-                        our_throw(x, arm, m, rtol).map(|t| {
-                            let w = our_work(&t.work);
-                            (t, w)
-                        })
-                    }),
+                    Solver::Ours(m) => worst_over(
+                        models
+                            .iter()
+                            .map(|x| our_throw(x, arm, m, rtol).map(with_work)),
+                        &reference,
+                    ),
                     Solver::OursLanes(m) => {
                         let solver = Rosenbrock::new(m, Options::with_rtol(rtol));
-                        let mut worst: f64 = 0.0;
-                        let mut sum = Work::default();
                         let all = runtime::simulate::lanes::simulate_many(&refs, &solver);
-                        all.into_iter()
-                            .zip(&reference)
-                            .enumerate()
-                            .try_for_each(|(i, (t, r))| {
-                                let t = t.map_err(|e| format!("throw {i}: {e}"))?;
-                                worst = worst.max((t.range_m - r).abs());
-                                sum += our_work(&t.work);
-                                Ok::<(), String>(())
-                            })
-                            .map(|()| (worst, mean_work(sum, n)))
+                        worst_over(
+                            all.into_iter()
+                                .map(|t| t.map(with_work).map_err(|e| e.to_string())),
+                            &reference,
+                        )
                     }
-                    Solver::Diffsol(m, j) => {
-                        over_batch(&models, &reference, |x| diffsol_throw(x, arm, m, j, rtol))
-                    }
+                    Solver::Diffsol(m, j) => worst_over(
+                        models.iter().map(|x| diffsol_throw(x, arm, m, j, rtol)),
+                        &reference,
+                    ),
                     Solver::Rk4 => unreachable!("not run on the batch"),
                 },
                 30.0,
@@ -879,14 +876,14 @@ fn main() {
     )
     .expect("the bundled arm loads");
     let arm = Arm::from_model(&model).expect("the compiled arm fits the bundled spec");
-    // `-- varied [N]`: only the varied batch (N throws, default `VARIED_THROWS`).
+    // `-- varied [N]`: only the varied batch, of N throws (default `VARIED_THROWS`).
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let varied_n = args
-        .get(1)
-        .map(|a| a.parse().expect("N: a number of throws"))
-        .unwrap_or(VARIED_THROWS);
     if args.first().map(String::as_str) == Some("varied") {
-        varied_section(&model, &arm, varied_n);
+        let n = args
+            .get(1)
+            .map(|a| a.parse().expect("N: a number of throws"))
+            .unwrap_or(VARIED_THROWS);
+        varied_section(&model, &arm, n);
         return;
     }
 
@@ -1031,5 +1028,5 @@ fn main() {
     println!();
     print_ratios(&rows, &ours, &targets, "m");
 
-    varied_section(&model, &arm, varied_n);
+    varied_section(&model, &arm, VARIED_THROWS);
 }

@@ -20,7 +20,7 @@ pub struct BenchArgs {
     #[arg(long, short = 'n', default_value_t = 2000)]
     pub throws: usize,
     /// Largest shift of an activation time (s).
-    #[arg(long, default_value_t = 0.02)]
+    #[arg(long, default_value_t = runtime::study::batch::VARIED_JITTER_S)]
     pub jitter: f64,
     /// Threads (0: all cores; at most 1024).
     #[arg(long, default_value_t = 1, value_parser = args::threads_arg)]

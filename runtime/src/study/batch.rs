@@ -1053,6 +1053,11 @@ pub fn best_of_batch(
     Ok((index, range, spec))
 }
 
+/// The largest shift of an activation time in the varied batch of `throwsim bench`, its
+/// criterion bench and the comparisons of docs/performance.md (s). A measurement
+/// setting, not a model number: one value, so that their figures are of the same batch.
+pub const VARIED_JITTER_S: f64 = 0.02;
+
 /// `n` throws of `base` with every onset and offset moved by a uniform random amount of up
 /// to ±`jitter_s` seconds (onsets kept within [0, 0.9·end time], offsets at least 1 ms
 /// after their onset), from a fixed seed: the same batch on every run and machine. The
