@@ -183,10 +183,12 @@ fn joint_levers(base: &Model) -> Vec<(String, Rosenbrock)> {
 }
 
 /// The `release` mode (module docs): the state error at release of the worst and the
-/// median throws at `rtol`, against `tight`.
-fn release_errors(models: &[Model], tight: &[Throw], rtol: f64) {
+/// median throws at `rtol`, against the same throws by `reference` (`tight` their
+/// summaries).
+fn release_errors(models: &[Model], reference: &Rosenbrock, tight: &[Throw], rtol: f64) {
     let loose = Rosenbrock::new(Method::Rodas5P, Options::with_rtol(rtol));
-    let strict = Rosenbrock::new(Method::Rodas5P, Options::with_rtol(1e-12));
+    // The error norm's own scale, atol + rtol·|y|, per state.
+    let (atol, rtol_of) = (&loose.options().atol, &loose.options().rtol);
     let refs: Vec<&Model> = models.iter().collect();
     let mut by_error: Vec<(f64, usize)> = throws(&refs, &loose)
         .iter()
@@ -203,12 +205,15 @@ fn release_errors(models: &[Model], tight: &[Throw], rtol: f64) {
         k => format!("{} CC angle", arm.muscles[k - 2 * N_JOINTS].name),
     };
     println!(
-    "{} varied throws at rtol {rtol:e}; state error at the release sample in units of atol + rtol·|y|\n",
-    models.len()
-);
+        "{} varied throws at rtol {rtol:e}; state error at the release sample \
+         in units of atol + rtol·|y|\n",
+        models.len()
+    );
     println!("| throw | range error (mm) | release (s) | RMS | largest components |");
     println!("|---|---:|---:|---:|---|");
-    let picked = (0..5).chain(median.saturating_sub(2)..(median + 3).min(by_error.len()));
+    let picked = (0..5)
+        .chain(median.saturating_sub(2)..median + 3)
+        .filter(|&r| r < by_error.len());
     for (range_error, i) in picked.map(|r| by_error[r]) {
         let m = &models[i];
         let arm = Arm::from_model(m).expect("the bundled arm's structure");
@@ -216,7 +221,7 @@ fn release_errors(models: &[Model], tight: &[Throw], rtol: f64) {
         let run = |s: &Rosenbrock| {
             simulate(m, arm.clone(), &m.schedule, s, detail).expect("a varied throw integrates")
         };
-        let (a, b) = (run(&loose), run(&strict));
+        let (a, b) = (run(&loose), run(reference));
         let (ta, tb) = (
             a.trajectory.as_ref().expect("kept"),
             b.trajectory.as_ref().expect("kept"),
@@ -226,7 +231,8 @@ fn release_errors(models: &[Model], tight: &[Throw], rtol: f64) {
             .state(k)
             .iter()
             .zip(tb.state(k))
-            .map(|(got, want)| (got - want) / (rtol * 1e-2 + rtol * want.abs()))
+            .enumerate()
+            .map(|(c, (got, want))| (got - want) / (atol.at(c) + rtol_of.at(c) * want.abs()))
             .collect();
         let rms = (scaled.iter().map(|x| x * x).sum::<f64>() / scaled.len() as f64).sqrt();
         let mut order: Vec<usize> = (0..scaled.len()).collect();
@@ -259,15 +265,13 @@ fn main() {
     let (_, _, base) = model_spec::load_default().expect("the bundled arm loads");
     let models = runtime::study::batch::varied(&base, n, runtime::study::batch::VARIED_JITTER_S);
     let refs: Vec<&Model> = models.iter().collect();
-    let tight = throws(
-        &refs,
-        &Rosenbrock::new(Method::Rodas5P, Options::with_rtol(1e-12)),
-    );
+    let reference = Rosenbrock::new(Method::Rodas5P, Options::with_rtol(1e-12));
+    let tight = throws(&refs, &reference);
     let settings = match mode {
         None => first_levers(),
         Some("controller") => controller_levers(),
         Some("joints") => joint_levers(&base),
-        Some("release") => return release_errors(&models, &tight, 1e-4),
+        Some("release") => return release_errors(&models, &reference, &tight, 1e-4),
         Some(other) => panic!("unknown mode {other:?}: controller, joints or release"),
     };
 
