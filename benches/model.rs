@@ -53,6 +53,21 @@ fn bench(c: &mut Criterion) {
     g.bench_function("df/dt generated", |b| {
         b.iter(|| ArmDynamics::time_derivative(&gen, black_box(t), black_box(&y), ph, &mut dfdt))
     });
+    g.bench_function(
+        "df/dy and df/dt generated, one body (a step's start)",
+        |b| {
+            b.iter(|| {
+                ArmDynamics::jacobian_and_time_derivative(
+                    &gen,
+                    black_box(t),
+                    black_box(&y),
+                    ph,
+                    &mut jac,
+                    &mut dfdt,
+                )
+            })
+        },
+    );
     let mut torques = vec![0.0; m.n_muscles()];
     g.bench_function("muscle torques generated (limit checks)", |b| {
         b.iter(|| ArmDynamics::muscle_torques(&gen, black_box(t), black_box(&y), ph, &mut torques))
@@ -79,6 +94,17 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("df/dt", |b| {
         b.iter(|| gen.time_derivative(black_box(tl), black_box(&yl), &phl, &mut dfdtl))
+    });
+    g.bench_function("df/dy and df/dt, one body (a step's start)", |b| {
+        b.iter(|| {
+            gen.jacobian_and_time_derivative(
+                black_box(tl),
+                black_box(&yl),
+                &phl,
+                &mut jacl,
+                &mut dfdtl,
+            )
+        })
     });
     let mut tq = [zero; N_MUSCLES];
     g.bench_function("muscle torques (limit checks)", |b| {

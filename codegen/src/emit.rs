@@ -177,6 +177,9 @@ enum Sink {
     Outputs(Vec<(&'static str, Vec<Id>)>),
     /// Returns a tuple of values.
     Tuple { ty: TokenStream, values: Vec<Id> },
+    /// Several `Entries` sinks filled by one body, so that what they share (the muscles'
+    /// kinematics, exps and force curves) is computed once: one argument each, in order.
+    Several(Vec<Sink>),
 }
 
 impl Sink {
@@ -185,6 +188,16 @@ impl Sink {
             Sink::Entries { entries, .. } => entries.iter().map(|e| e.1).collect(),
             Sink::Outputs(fields) => fields.iter().flat_map(|f| f.1.iter().copied()).collect(),
             Sink::Tuple { values, .. } => values.clone(),
+            Sink::Several(sinks) => sinks.iter().flat_map(Sink::roots).collect(),
+        }
+    }
+
+    /// The `&mut` arrays the function writes, as (name, type).
+    fn out_args(&self) -> Vec<(Ident, &TokenStream)> {
+        match self {
+            Sink::Entries { out, ty, .. } => vec![(id_tok(out), ty)],
+            Sink::Several(sinks) => sinks.iter().flat_map(Sink::out_args).collect(),
+            Sink::Outputs(_) | Sink::Tuple { .. } => Vec::new(),
         }
     }
 }
@@ -244,6 +257,22 @@ fn functions(sys: &SystemModel, names: &Names) -> Vec<Function> {
             .map(|(k, &id)| (k, id))
             .collect()
     };
+    let jacobian_sink = || Sink::Entries {
+        out: "jac",
+        ty: quote!([R; DIM * DIM]),
+        entries: nonzero(&sys.jacobian)
+            .into_iter()
+            .map(|(k, id)| (names.jacobian_entry(k % dim, k / dim), id))
+            .collect(),
+    };
+    let time_derivative_sink = || Sink::Entries {
+        out: "dfdt",
+        ty: quote!([R; DIM]),
+        entries: nonzero(&sys.time_derivative)
+            .into_iter()
+            .map(|(i, id)| (state(i), id))
+            .collect(),
+    };
     let muscle_field = |f: fn(&crate::muscle::MuscleExprs) -> Id| -> Vec<Id> {
         sys.muscles.iter().map(f).collect()
     };
@@ -285,14 +314,7 @@ fn functions(sys: &SystemModel, names: &Names) -> Vec<Function> {
             timed: true,
             hot: true,
             batch_exps: false,
-            sink: Sink::Entries {
-                out: "jac",
-                ty: quote!([R; DIM * DIM]),
-                entries: nonzero(&sys.jacobian)
-                    .into_iter()
-                    .map(|(k, id)| (names.jacobian_entry(k % dim, k / dim), id))
-                    .collect(),
-            },
+            sink: jacobian_sink(),
         },
         Function {
             name: "time_derivative",
@@ -300,14 +322,19 @@ fn functions(sys: &SystemModel, names: &Names) -> Vec<Function> {
             timed: true,
             hot: true,
             batch_exps: false,
-            sink: Sink::Entries {
-                out: "dfdt",
-                ty: quote!([R; DIM]),
-                entries: nonzero(&sys.time_derivative)
-                    .into_iter()
-                    .map(|(i, id)| (state(i), id))
-                    .collect(),
-            },
+            sink: time_derivative_sink(),
+        },
+        Function {
+            name: "jacobian_and_time_derivative",
+            doc: "[`Arm::jacobian`] and [`Arm::time_derivative`] at one (t, y), as a step's start\n\
+                  needs them: one body, so what the two share (the muscles' exps, force\n\
+                  curves and their partials) is computed once. The same values, bit for bit.\n\
+                  Both arrays must arrive zeroed."
+                .into(),
+            timed: true,
+            hot: true,
+            batch_exps: false,
+            sink: Sink::Several(vec![jacobian_sink(), time_derivative_sink()]),
         },
         Function {
             name: "muscle_torques",
@@ -916,8 +943,14 @@ impl Body<'_> {
     /// The statements of a function: bindings, then the writes or the returned value.
     fn function_body(&mut self, sink: &Sink) -> TokenStream {
         let lets = self.bindings(&sink.roots());
+        let tail = self.tail(sink);
+        quote!(#lets #tail)
+    }
+
+    /// The writes or the returned value, once every binding is made.
+    fn tail(&self, sink: &Sink) -> TokenStream {
         let value = |b: &Self, id: Id| b.lane_operand(id, Prec::Block);
-        let tail = match sink {
+        match sink {
             Sink::Entries { out, entries, .. } => {
                 let out = id_tok(out);
                 let writes = entries.iter().map(|(at, id)| {
@@ -938,8 +971,11 @@ impl Body<'_> {
                 let values = values.iter().map(|&id| value(self, id));
                 quote!((#(#values),*))
             }
-        };
-        quote!(#lets #tail)
+            Sink::Several(sinks) => {
+                let tails = sinks.iter().map(|s| self.tail(s));
+                quote!(#(#tails)*)
+            }
+        }
     }
 }
 
@@ -1027,13 +1063,13 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
             } else {
                 quote!(y: &[R; DIM],)
             };
-            let (out_arg, ret) = match &f.sink {
-                Sink::Entries { out, ty, .. } => {
-                    let out = id_tok(out);
-                    (quote!(#out: &mut #ty), quote!())
-                }
-                Sink::Outputs(_) => (quote!(), quote!(-> Outputs<R>)),
-                Sink::Tuple { ty, .. } => (quote!(), quote!(-> #ty)),
+            let outs = f.sink.out_args();
+            let out_arg = outs.iter().map(|(out, ty)| quote!(#out: &mut #ty));
+            let out_arg = quote!(#(#out_arg),*);
+            let ret = match &f.sink {
+                Sink::Outputs(_) => quote!(-> Outputs<R>),
+                Sink::Tuple { ty, .. } => quote!(-> #ty),
+                Sink::Entries { .. } | Sink::Several(_) => quote!(),
             };
             // The function with its body; a hot one (see `Function::hot`) is two
             // functions: `NAME`, an ordinary function for every caller, and
@@ -1064,13 +1100,8 @@ pub fn emit(sys: &SystemModel) -> TokenStream {
             } else {
                 quote!(y,)
             };
-            let out_name = match &f.sink {
-                Sink::Entries { out, .. } => {
-                    let out = id_tok(out);
-                    quote!(#out)
-                }
-                _ => quote!(),
-            };
+            let out_name = outs.iter().map(|(out, _)| out);
+            let out_name = quote!(#(#out_name),*);
             let inline_doc = doc(&format!(
                 "[`Arm::{}`], always inlined: for a kernel that compiles it at its own\n\
                  instruction set (`lanes::Isa::run`).",

@@ -87,6 +87,22 @@ pub trait LaneSystem<const N: usize, const L: usize> {
     /// default). Arrives zeroed. Never called when [`LaneSystem::is_autonomous`].
     fn time_derivative(&self, t: F64s<L>, y: &[F64s<L>; N], dfdt: &mut [F64s<L>; N]);
 
+    /// `jacobian` and, unless [`LaneSystem::is_autonomous`], `time_derivative` at one
+    /// point, as [`crate::System::jacobian_and_time_derivative`]: a system whose two share
+    /// work overrides it; the values must be those of the two calls, bit for bit.
+    fn jacobian_and_time_derivative(
+        &self,
+        t: F64s<L>,
+        y: &[F64s<L>; N],
+        jac: &mut [[F64s<L>; N]; N],
+        dfdt: &mut [F64s<L>; N],
+    ) {
+        self.jacobian(t, y, jac);
+        if !self.is_autonomous() {
+            self.time_derivative(t, y, dfdt);
+        }
+    }
+
     /// True when f does not depend on t (as [`crate::System::is_autonomous`]).
     fn is_autonomous(&self) -> bool {
         false
@@ -314,31 +330,34 @@ where
             }
         }
         self.report.jacobian_calls += 1;
+        if !autonomous {
+            self.report.time_derivative_calls += 1;
+        }
         let zero = [F64s::splat(0.0); N];
         let rezero = !self.system.fixed_sparsity();
+        if rezero {
+            w.ft_eval = zero;
+        }
         if all {
             let jac = w.lin.jacobian_lanes_mut();
             if rezero {
                 *jac = [zero; N];
             }
-            self.system.jacobian(t, y, jac);
+            self.system
+                .jacobian_and_time_derivative(t, y, jac, &mut w.ft_eval);
         } else {
             // Lanes not taking part keep their J (a rejected step's).
             if rezero {
                 w.jac_eval = [zero; N];
             }
-            self.system.jacobian(t, y, &mut w.jac_eval);
+            self.system
+                .jacobian_and_time_derivative(t, y, &mut w.jac_eval, &mut w.ft_eval);
             let jac = w.lin.jacobian_lanes_mut();
             for (dst, src) in jac.iter_mut().zip(&w.jac_eval) {
                 select_lanes(dst, src, part);
             }
         }
         if !autonomous {
-            self.report.time_derivative_calls += 1;
-            if rezero {
-                w.ft_eval = zero;
-            }
-            self.system.time_derivative(t, y, &mut w.ft_eval);
             select_lanes(&mut w.ft, &w.ft_eval, part);
         }
         w.f0_finite = finite_lanes(&w.f0);

@@ -193,8 +193,9 @@ impl<'a, B: Backend, S: System + ?Sized, O: FnMut(f64, &[f64])> One<'a, B, S, O>
         }
     }
 
-    /// f (when asked for), J and ∂f/∂t at (t, y). J is not evaluated after a
-    /// non-finite f, nor ∂f/∂t after a non-finite J: the control stops there.
+    /// f (when asked for), J and ∂f/∂t at (t, y). J and ∂f/∂t are not evaluated after
+    /// a non-finite f (the control stops there), and ∂f/∂t is not checked after a
+    /// non-finite J.
     fn derivatives(&mut self, f: bool, autonomous: bool) {
         let w = &mut self.w;
         if f {
@@ -207,15 +208,12 @@ impl<'a, B: Backend, S: System + ?Sized, O: FnMut(f64, &[f64])> One<'a, B, S, O>
         let jac = w.lin.jacobian_mut();
         if !self.fixed_sparsity {
             jac.fill(0.0);
+            w.ft.as_mut().fill(0.0);
         }
-        self.system.jacobian(self.t, self.y, jac);
+        self.system
+            .jacobian_and_time_derivative(self.t, self.y, w.f0.as_ref(), jac, w.ft.as_mut());
         self.jacobian_finite = all_finite(w.lin.jacobian());
         if self.jacobian_finite && !autonomous {
-            if !self.fixed_sparsity {
-                w.ft.as_mut().fill(0.0);
-            }
-            self.system
-                .time_derivative(self.t, self.y, w.f0.as_ref(), w.ft.as_mut());
             self.time_derivative_finite = all_finite(w.ft.as_ref());
         }
     }

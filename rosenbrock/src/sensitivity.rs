@@ -92,6 +92,22 @@ pub trait Sensitivities<const N: usize, const P: usize>: System {
         unimplemented!("a non-autonomous system's sensitivities need time_derivative_dual")
     }
 
+    /// `jacobian_dual` and, unless [`System::is_autonomous`], `time_derivative_dual` at
+    /// one point, as [`System::jacobian_and_time_derivative`]: a system whose two share
+    /// work overrides it; the values must be those of the two calls, bit for bit.
+    fn jacobian_and_time_derivative_dual(
+        &self,
+        t: f64,
+        y: &[Dual<P>; N],
+        jac: &mut [[Dual<P>; N]; N],
+        dfdt: &mut [Dual<P>; N],
+    ) {
+        self.jacobian_dual(t, y, jac);
+        if !self.is_autonomous() {
+            self.time_derivative_dual(t, y, dfdt);
+        }
+    }
+
     /// ∂τ/∂p of breakpoint `k` of [`System::breakpoints`] (s per parameter unit): zero
     /// for a breakpoint that does not move with the parameters.
     fn breakpoint_sensitivity(&self, _k: usize) -> [f64; P] {
@@ -331,8 +347,10 @@ where
         }
         if !self.fixed_sparsity {
             w.jac = [[Dual::default(); N]; N];
+            w.ft = [Dual::default(); N];
         }
-        self.system.jacobian_dual(self.t, self.y, &mut w.jac);
+        self.system
+            .jacobian_and_time_derivative_dual(self.t, self.y, &mut w.jac, &mut w.ft);
         let real = self.lin.jacobian_mut();
         for (j, col) in w.jac.iter().enumerate() {
             for (i, d) in col.iter().enumerate() {
@@ -341,10 +359,6 @@ where
         }
         self.jacobian_finite = w.jac.iter().all(all_finite);
         if self.jacobian_finite && !autonomous {
-            if !self.fixed_sparsity {
-                w.ft = [Dual::default(); N];
-            }
-            self.system.time_derivative_dual(self.t, self.y, &mut w.ft);
             self.time_derivative_finite = all_finite(&w.ft);
         }
     }

@@ -55,6 +55,26 @@ pub trait System {
         }
     }
 
+    /// J and, unless [`System::is_autonomous`], ∂f/∂t at one (t, y), as a step's start
+    /// needs them: `jac` and `dfdt` as in [`System::jacobian`] and
+    /// [`System::time_derivative`] (both arrive zeroed; `dfdt` is left alone for an
+    /// autonomous system). A system whose two share work (generated code: the muscles'
+    /// exps and force curves) overrides this to compute it once; the values must be those
+    /// of the two calls, bit for bit.
+    fn jacobian_and_time_derivative(
+        &self,
+        t: f64,
+        y: &[f64],
+        fy: &[f64],
+        jac: &mut [f64],
+        dfdt: &mut [f64],
+    ) {
+        self.jacobian(t, y, jac);
+        if !self.is_autonomous() {
+            self.time_derivative(t, y, fy, dfdt);
+        }
+    }
+
     /// True when f does not depend on t (then ∂f/∂t is never evaluated).
     fn is_autonomous(&self) -> bool {
         false

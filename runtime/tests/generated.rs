@@ -154,6 +154,93 @@ fn time_derivative_matches_finite_differences() {
     }
 }
 
+/// A step's start takes ∂f/∂y and ∂f/∂t from one generated body
+/// (`jacobian_and_time_derivative`): it must give the two functions' values bit for bit,
+/// for one throw, in lanes and over dual numbers (else a throw's steps would depend on
+/// which path its driver takes).
+#[test]
+fn jacobian_and_time_derivative_together_are_the_two_bit_for_bit() {
+    use lanes::{Dual, F64s};
+    use runtime::model::dynamics::DualDynamics;
+    use runtime::model::generated::arm::{Arm, DIM, N_MUSCLES};
+    let m = bundled();
+    let arm = Arm::from_model(&m).unwrap();
+    let mut rng = Rng(6);
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for sample in 0..50 {
+        let t = rng.range(0.0, 0.6);
+        let y = random_state(&m, &mut rng);
+        let ph = random_phases(&m, t, &mut rng);
+        let (mut jac, mut dfdt) = (vec![0.0; DIM * DIM], vec![0.0; DIM]);
+        ArmDynamics::jacobian(&arm, t, &y, &ph, &mut jac);
+        ArmDynamics::time_derivative(&arm, t, &y, &ph, &mut dfdt);
+        let (mut jac2, mut dfdt2) = (vec![0.0; DIM * DIM], vec![0.0; DIM]);
+        ArmDynamics::jacobian_and_time_derivative(&arm, t, &y, &ph, &mut jac2, &mut dfdt2);
+        assert_eq!(bits(&jac), bits(&jac2), "∂f/∂y, one throw, sample {sample}");
+        assert_eq!(
+            bits(&dfdt),
+            bits(&dfdt2),
+            "∂f/∂t, one throw, sample {sample}"
+        );
+
+        // In lanes: this state in lane 3, others elsewhere, as the lane driver calls it.
+        let others: Vec<Vec<f64>> = (0..8).map(|_| random_state(&m, &mut rng)).collect();
+        let y_of = |l: usize| if l == 3 { &y } else { &others[l] };
+        let tl = F64s::<8>::from_fn(|l| if l == 3 { t } else { t + 0.01 * l as f64 });
+        let yl: [F64s<8>; DIM] = std::array::from_fn(|k| F64s::from_fn(|l| y_of(l)[k]));
+        let phl: [MusclePhase<F64s<8>>; N_MUSCLES] =
+            std::array::from_fn(|k| MusclePhase::from_fn(|_| &ph[k]));
+        let zero = F64s::splat(0.0);
+        let (mut jl, mut fl) = ([zero; DIM * DIM], [zero; DIM]);
+        arm.jacobian_and_time_derivative(tl, &yl, &phl, &mut jl, &mut fl);
+        let lane3 = |v: &[F64s<8>]| v.iter().map(|x| x.lane(3)).collect::<Vec<_>>();
+        assert_eq!(
+            bits(&jac),
+            bits(&lane3(&jl)),
+            "∂f/∂y in lane 3, sample {sample}"
+        );
+        assert_eq!(
+            bits(&dfdt),
+            bits(&lane3(&fl)),
+            "∂f/∂t in lane 3, sample {sample}"
+        );
+
+        // Over dual numbers carrying derivatives along four state directions.
+        let yd: Vec<Dual<4>> = (0..DIM)
+            .map(|k| Dual::new(y[k], std::array::from_fn(|d| ((k + d) % 3) as f64 - 1.0)))
+            .collect();
+        let phd: Vec<MusclePhase<Dual<4>>> = (0..N_MUSCLES)
+            .map(|k| MusclePhase::from_fn(|_| &ph[k]))
+            .collect();
+        let d0 = Dual::<4>::constant(0.0);
+        let (mut jd, mut fd) = (vec![d0; DIM * DIM], vec![d0; DIM]);
+        arm.jacobian_dual(t, &yd, &phd, &mut jd);
+        arm.time_derivative_dual(t, &yd, &phd, &mut fd);
+        let (mut jd2, mut fd2) = (vec![d0; DIM * DIM], vec![d0; DIM]);
+        arm.jacobian_and_time_derivative_dual(t, &yd, &phd, &mut jd2, &mut fd2);
+        let dual_bits = |v: &[Dual<4>]| {
+            v.iter()
+                .flat_map(|d| std::iter::once(d.re).chain(d.eps))
+                .map(f64::to_bits)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(
+            dual_bits(&jd),
+            dual_bits(&jd2),
+            "dual ∂f/∂y, sample {sample}"
+        );
+        assert_eq!(
+            dual_bits(&fd),
+            dual_bits(&fd2),
+            "dual ∂f/∂t, sample {sample}"
+        );
+        assert_eq!(
+            bits(&jac),
+            bits(&jd.iter().map(|d| d.re).collect::<Vec<_>>())
+        );
+    }
+}
+
 /// Total energy along a trajectory of the conservative chain, by classical RK4 with a
 /// small fixed step: the drift measures the Lagrangian's consistency (an error in M,
 /// the velocity terms or gravity shows as energy gained or lost).

@@ -2884,6 +2884,811 @@ where
             t168 / t109))))), R::ZERO
         );
     }
+    /// [`Arm::jacobian`] and [`Arm::time_derivative`] at one (t, y), as a step's start
+    /// needs them: one body, so what the two share (the muscles' exps, force
+    /// curves and their partials) is computed once. The same values, bit for bit.
+    /// Both arrays must arrive zeroed.
+    #[inline]
+    pub fn jacobian_and_time_derivative<R: Real>(
+        &self,
+        t: R,
+        y: &[R; DIM],
+        ph: &Phases<R>,
+        jac: &mut [R; DIM * DIM],
+        dfdt: &mut [R; DIM],
+    )
+    where
+        f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
+    {
+        self.jacobian_and_time_derivative_inline(t, y, ph, jac, dfdt)
+    }
+    /// [`Arm::jacobian_and_time_derivative`], always inlined: for a kernel that compiles it at its own
+    /// instruction set (`lanes::Isa::run`).
+    #[inline(always)]
+    pub fn jacobian_and_time_derivative_inline<R: Real>(
+        &self,
+        t: R,
+        y: &[R; DIM],
+        ph: &Phases<R>,
+        jac: &mut [R; DIM * DIM],
+        dfdt: &mut [R; DIM],
+    )
+    where
+        f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
+    {
+        let (p, d) = (&self.p, &self.d);
+        let t1 = y[VELOCITY_SHOULDER] + y[VELOCITY_ELBOW];
+        let t2 = y[VELOCITY_WRIST] + t1;
+        let t3 = y[VELOCITY_SHOULDER] * t1;
+        let (s4, c4) = y[ANGLE_ELBOW].sin_cos();
+        let t5 = d.k2 * t3;
+        let t6 = t3 * d.k5;
+        let t7 = d.k6 * (y[VELOCITY_SHOULDER] * t2);
+        let (s8, c8) = y[ANGLE_WRIST].sin_cos();
+        let t9 = d.k8 * (t1 * t2);
+        let (s10, c10) = y[ANGLE_SHOULDER].sin_cos();
+        let t11 = p.upper_arm_length_m * c10;
+        let t12 = y[VELOCITY_SHOULDER] + t1;
+        let t13 = d.k8 * c8;
+        let t14 = 2.0 * t13;
+        let t15 = c4 * d.k5;
+        let t16 = d.k2 * c4;
+        let mass_11 = t14 + d.k14;
+        let mass_12 = t13 + d.mass_22;
+        let t17 = d.k2 * s4;
+        let t18 = d.k5 * s4;
+        let t19 = y[VELOCITY_SHOULDER] * y[VELOCITY_ELBOW];
+        let t20 = d.k8 * s8;
+        let t21 = -t20;
+        let t22 = -2.0 * t20;
+        let t23 = y[VELOCITY_SHOULDER] * y[VELOCITY_WRIST];
+        let t24 = y[VELOCITY_ELBOW] * y[VELOCITY_ELBOW];
+        let t25 = y[VELOCITY_ELBOW] * y[VELOCITY_WRIST];
+        let t26 = y[VELOCITY_WRIST] * y[VELOCITY_WRIST];
+        let t27 = -t17 - t18;
+        let t28 = -2.0 * t17 + -2.0 * t18;
+        let t29 = p.upper_arm_length_m * s10;
+        let t30 = t20 * t25;
+        let t31 = c8 * s4;
+        let t32 = c4 * s8;
+        let t33 = t31 + t32;
+        let t34 = c4 * c8 - s8 * s4;
+        let t35 = d.k6 * t34;
+        let mass_00 = 2.0 * t35 + (2.0 * t16 + (2.0 * t15 + (t14 + d.k13)));
+        let mass_01 = t35 + (t16 + (t15 + mass_11));
+        let mass_02 = mass_12 + t35;
+        let t36 = d.k6 * t33;
+        let t37 = -2.0 * t36;
+        let t38 = t28 + t37;
+        let t39 = -t36;
+        let t40 = t27 + t39;
+        let t41 = t21 + t39;
+        let t42 = t22 + t37;
+        let t43 = t22 + t39;
+        let t44 = t7 * t33;
+        let t45 = c4 * s10;
+        let t46 = c10 * s4;
+        let t47 = t45 + t46;
+        let t48 = c4 * c10 - s4 * s10;
+        let t49 = -(d.k11 * (p.forearm_cm_from_proximal_m * t47));
+        let t50 = c8 * t48;
+        let t51 = d.k12 * (p.hand_cm_from_proximal_m * (s8 * t48 + c8 * t47));
+        let t52 = -t51;
+        let t53 = -(d.k12 * (p.forearm_length_m * t47));
+        let t54 = t7 * t34;
+        let t55 = d.k12 * (p.hand_cm_from_proximal_m * (t50 - s8 * t47));
+        let t56 = -t;
+        let t57 = ((ph[SE].t0_s + t56) / ph[SE].tau_s).exp();
+        let se_activation = ::lanes::branch!(
+            ph[SE].active, ph[SE].base + ph[SE].amp * t57, R::ZERO
+        );
+        let se_sec_stretch = y[CC_SE] - y[ANGLE_SHOULDER];
+        let t58 = se_activation * d.se_k1sec;
+        let t59 = (se_sec_stretch * d.se_k2sec).exp();
+        let t60 = -1.0 + R::select(ph[SE].active, t59, R::ONE);
+        let se_sec_torque_active = t58 * t60;
+        let t61 = p.shoulder_flexion_sign * (y[CC_SE] + d.k18) + d.k19;
+        let t62 = t61 / p.se_mxsh_rad;
+        let t63 = (-t62.powi(2)).exp();
+        let t64 = R::select(ph[SE].active, t63, R::ZERO) + p.se_mxsl_per_rad * t61;
+        let t65 = p.se_mmax_nm * (se_activation * t64);
+        let t66 = t65.lt(::lanes::Scalar::<R>::lift(d.se_mh_floor));
+        let se_isometric_torque = ::lanes::Scalar::<R>::lift(d.se_mh_floor).max(t65);
+        let se_bh = p.se_mvsh
+            * (p.se_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
+        let t67 = se_sec_torque_active.lt(R::ZERO);
+        let t68 = R::ZERO.max(se_sec_torque_active);
+        let t69 = se_isometric_torque - t68;
+        let t70 = t68 + p.se_mvsh * se_isometric_torque;
+        let t71 = se_bh * t69 / t70;
+        let t72 = p.mvshl * se_bh;
+        let t73 = se_sec_torque_active - se_isometric_torque;
+        let se_lengthening_pole = d.mvml_minus_1
+            * (se_isometric_torque * d.se_pole_shape);
+        let t74 = se_lengthening_pole - t73;
+        let t75 = t73 / t74;
+        let t76 = p.lengthening_pole_fraction * se_lengthening_pole;
+        let t77 = se_lengthening_pole * d.pole_continuation_1;
+        let t78 = (t73 - t76) / t77;
+        let t79 = d.pole_continuation_0 + t78;
+        let t80 = t73.lt(t76);
+        let t81 = se_sec_torque_active.lt(se_isometric_torque);
+        let se_sec_torque = R::select(ph[SE].active, se_sec_torque_active, R::ZERO);
+        let t82 = y[ANGLE_SHOULDER] + d.k18;
+        let t83 = (-(t82 * d.se_k2pec)).exp();
+        let se_pec_torque = d.se_k1pec * (-1.0 + t83) - p.se_pesl_nm_per_rad * t82;
+        let se_torque = se_sec_torque + se_pec_torque;
+        let t84 = ((ph[SF].t0_s + t56) / ph[SF].tau_s).exp();
+        let sf_activation = ::lanes::branch!(
+            ph[SF].active, ph[SF].base + ph[SF].amp * t84, R::ZERO
+        );
+        let sf_sec_stretch = y[ANGLE_SHOULDER] + y[CC_SF];
+        let t85 = sf_activation * d.sf_k1sec;
+        let t86 = (sf_sec_stretch * d.sf_k2sec).exp();
+        let t87 = -1.0 + R::select(ph[SF].active, t86, R::ONE);
+        let sf_sec_torque_active = t85 * t87;
+        let t88 = p.shoulder_flexion_sign * (d.k18 - y[CC_SF]) + d.k29;
+        let t89 = t88 / p.sf_mxsh_rad;
+        let t90 = (-t89.powi(2)).exp();
+        let t91 = R::select(ph[SF].active, t90, R::ZERO) + p.sf_mxsl_per_rad * t88;
+        let t92 = p.sf_mmax_nm * (sf_activation * t91);
+        let t93 = t92.lt(::lanes::Scalar::<R>::lift(d.sf_mh_floor));
+        let sf_isometric_torque = ::lanes::Scalar::<R>::lift(d.sf_mh_floor).max(t92);
+        let sf_bh = p.sf_mvsh
+            * (p.sf_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
+        let t94 = sf_sec_torque_active.lt(R::ZERO);
+        let t95 = R::ZERO.max(sf_sec_torque_active);
+        let t96 = sf_isometric_torque - t95;
+        let t97 = t95 + p.sf_mvsh * sf_isometric_torque;
+        let t98 = sf_bh * t96 / t97;
+        let t99 = p.mvshl * sf_bh;
+        let t100 = sf_sec_torque_active - sf_isometric_torque;
+        let sf_lengthening_pole = d.mvml_minus_1
+            * (sf_isometric_torque * d.sf_pole_shape);
+        let t101 = sf_lengthening_pole - t100;
+        let t102 = t100 / t101;
+        let t103 = p.lengthening_pole_fraction * sf_lengthening_pole;
+        let t104 = d.pole_continuation_1 * sf_lengthening_pole;
+        let t105 = (t100 - t103) / t104;
+        let t106 = d.pole_continuation_0 + t105;
+        let t107 = t100.lt(t103);
+        let t108 = sf_sec_torque_active.lt(sf_isometric_torque);
+        let sf_sec_torque = R::select(ph[SF].active, sf_sec_torque_active, R::ZERO);
+        let t109 = (t82 * d.sf_k2pec).exp();
+        let sf_pec_torque = d.sf_k1pec * (-1.0 + t109) + p.sf_pesl_nm_per_rad * t82;
+        let sf_torque = sf_sec_torque + sf_pec_torque;
+        let t110 = ((ph[EE].t0_s + t56) / ph[EE].tau_s).exp();
+        let ee_activation = ::lanes::branch!(
+            ph[EE].active, ph[EE].base + ph[EE].amp * t110, R::ZERO
+        );
+        let ee_sec_stretch = y[CC_EE] - y[ANGLE_ELBOW];
+        let t111 = ee_activation * d.ee_k1sec;
+        let t112 = (ee_sec_stretch * d.ee_k2sec).exp();
+        let t113 = -1.0 + R::select(ph[EE].active, t112, R::ONE);
+        let ee_sec_torque_active = t111 * t113;
+        let t114 = p.elbow_flexion_sign * (y[CC_EE] + d.k36) + d.k37;
+        let t115 = t114 / p.ee_mxsh_rad;
+        let t116 = (-t115.powi(2)).exp();
+        let t117 = R::select(ph[EE].active, t116, R::ZERO) + p.ee_mxsl_per_rad * t114;
+        let t118 = p.ee_mmax_nm * (ee_activation * t117);
+        let t119 = t118.lt(::lanes::Scalar::<R>::lift(d.ee_mh_floor));
+        let ee_isometric_torque = ::lanes::Scalar::<R>::lift(d.ee_mh_floor).max(t118);
+        let ee_bh = p.ee_mvsh
+            * (p.ee_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
+        let t120 = ee_sec_torque_active.lt(R::ZERO);
+        let t121 = R::ZERO.max(ee_sec_torque_active);
+        let t122 = ee_isometric_torque - t121;
+        let t123 = t121 + p.ee_mvsh * ee_isometric_torque;
+        let t124 = ee_bh * t122 / t123;
+        let t125 = p.mvshl * ee_bh;
+        let t126 = ee_sec_torque_active - ee_isometric_torque;
+        let ee_lengthening_pole = d.mvml_minus_1
+            * (ee_isometric_torque * d.ee_pole_shape);
+        let t127 = ee_lengthening_pole - t126;
+        let t128 = t126 / t127;
+        let t129 = p.lengthening_pole_fraction * ee_lengthening_pole;
+        let t130 = d.pole_continuation_1 * ee_lengthening_pole;
+        let t131 = (t126 - t129) / t130;
+        let t132 = d.pole_continuation_0 + t131;
+        let t133 = t126.lt(t129);
+        let t134 = ee_sec_torque_active.lt(ee_isometric_torque);
+        let ee_sec_torque = R::select(ph[EE].active, ee_sec_torque_active, R::ZERO);
+        let t135 = y[ANGLE_ELBOW] + d.k36;
+        let t136 = (-(t135 * d.ee_k2pec)).exp();
+        let ee_pec_torque = d.ee_k1pec * (-1.0 + t136) - p.ee_pesl_nm_per_rad * t135;
+        let ee_torque = ee_sec_torque + ee_pec_torque;
+        let t137 = ((ph[EF].t0_s + t56) / ph[EF].tau_s).exp();
+        let ef_activation = ::lanes::branch!(
+            ph[EF].active, ph[EF].base + ph[EF].amp * t137, R::ZERO
+        );
+        let ef_sec_stretch = y[ANGLE_ELBOW] + y[CC_EF];
+        let t138 = ef_activation * d.ef_k1sec;
+        let t139 = (ef_sec_stretch * d.ef_k2sec).exp();
+        let t140 = -1.0 + R::select(ph[EF].active, t139, R::ONE);
+        let ef_sec_torque_active = t138 * t140;
+        let t141 = p.elbow_flexion_sign * (d.k36 - y[CC_EF]) + d.k44;
+        let t142 = t141 / p.ef_mxsh_rad;
+        let t143 = (-t142.powi(2)).exp();
+        let t144 = R::select(ph[EF].active, t143, R::ZERO) + p.ef_mxsl_per_rad * t141;
+        let t145 = p.ef_mmax_nm * (ef_activation * t144);
+        let t146 = t145.lt(::lanes::Scalar::<R>::lift(d.ef_mh_floor));
+        let ef_isometric_torque = ::lanes::Scalar::<R>::lift(d.ef_mh_floor).max(t145);
+        let ef_bh = p.ef_mvsh
+            * (p.ef_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
+        let t147 = ef_sec_torque_active.lt(R::ZERO);
+        let t148 = R::ZERO.max(ef_sec_torque_active);
+        let t149 = ef_isometric_torque - t148;
+        let t150 = t148 + p.ef_mvsh * ef_isometric_torque;
+        let t151 = ef_bh * t149 / t150;
+        let t152 = p.mvshl * ef_bh;
+        let t153 = ef_sec_torque_active - ef_isometric_torque;
+        let ef_lengthening_pole = d.mvml_minus_1
+            * (ef_isometric_torque * d.ef_pole_shape);
+        let t154 = ef_lengthening_pole - t153;
+        let t155 = t153 / t154;
+        let t156 = p.lengthening_pole_fraction * ef_lengthening_pole;
+        let t157 = d.pole_continuation_1 * ef_lengthening_pole;
+        let t158 = (t153 - t156) / t157;
+        let t159 = d.pole_continuation_0 + t158;
+        let t160 = t153.lt(t156);
+        let t161 = ef_sec_torque_active.lt(ef_isometric_torque);
+        let ef_sec_torque = R::select(ph[EF].active, ef_sec_torque_active, R::ZERO);
+        let t162 = (t135 * d.ef_k2pec).exp();
+        let ef_pec_torque = d.ef_k1pec * (-1.0 + t162) + p.ef_pesl_nm_per_rad * t135;
+        let ef_torque = ef_sec_torque + ef_pec_torque;
+        let t163 = ((ph[WF].t0_s + t56) / ph[WF].tau_s).exp();
+        let wf_activation = ::lanes::branch!(
+            ph[WF].active, ph[WF].base + ph[WF].amp * t163, R::ZERO
+        );
+        let wf_sec_stretch = y[CC_WF] - y[ANGLE_WRIST];
+        let t164 = wf_activation * d.wf_k1sec;
+        let t165 = (wf_sec_stretch * d.wf_k2sec).exp();
+        let t166 = -1.0 + R::select(ph[WF].active, t165, R::ONE);
+        let wf_sec_torque_active = t164 * t166;
+        let t167 = p.wrist_flexion_sign * (y[CC_WF] + d.k51) + d.k52;
+        let t168 = t167 / p.wf_mxsh_rad;
+        let t169 = (-t168.powi(2)).exp();
+        let t170 = R::select(ph[WF].active, t169, R::ZERO) + p.wf_mxsl_per_rad * t167;
+        let t171 = p.wf_mmax_nm * (wf_activation * t170);
+        let t172 = t171.lt(::lanes::Scalar::<R>::lift(d.wf_mh_floor));
+        let wf_isometric_torque = ::lanes::Scalar::<R>::lift(d.wf_mh_floor).max(t171);
+        let wf_bh = p.wf_mvsh
+            * (p.wf_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
+        let t173 = wf_sec_torque_active.lt(R::ZERO);
+        let t174 = R::ZERO.max(wf_sec_torque_active);
+        let t175 = wf_isometric_torque - t174;
+        let t176 = t174 + p.wf_mvsh * wf_isometric_torque;
+        let t177 = wf_bh * t175 / t176;
+        let t178 = p.mvshl * wf_bh;
+        let t179 = wf_sec_torque_active - wf_isometric_torque;
+        let wf_lengthening_pole = d.mvml_minus_1
+            * (wf_isometric_torque * d.wf_pole_shape);
+        let t180 = wf_lengthening_pole - t179;
+        let t181 = t179 / t180;
+        let t182 = p.lengthening_pole_fraction * wf_lengthening_pole;
+        let t183 = d.pole_continuation_1 * wf_lengthening_pole;
+        let t184 = (t179 - t182) / t183;
+        let t185 = d.pole_continuation_0 + t184;
+        let t186 = t179.lt(t182);
+        let t187 = wf_sec_torque_active.lt(wf_isometric_torque);
+        let wf_sec_torque = R::select(ph[WF].active, wf_sec_torque_active, R::ZERO);
+        let t188 = y[ANGLE_WRIST] + d.k51;
+        let t189 = (-(t188 * d.wf_k2pec)).exp();
+        let wf_pec_torque = d.wf_k1pec * (-1.0 + t189) - p.wf_pesl_nm_per_rad * t188;
+        let wf_torque = wf_sec_torque + wf_pec_torque;
+        let t190 = ((ph[WE].t0_s + t56) / ph[WE].tau_s).exp();
+        let we_activation = ::lanes::branch!(
+            ph[WE].active, ph[WE].base + ph[WE].amp * t190, R::ZERO
+        );
+        let we_sec_stretch = y[ANGLE_WRIST] + y[CC_WE];
+        let t191 = we_activation * d.we_k1sec;
+        let t192 = (we_sec_stretch * d.we_k2sec).exp();
+        let t193 = -1.0 + R::select(ph[WE].active, t192, R::ONE);
+        let we_sec_torque_active = t191 * t193;
+        let t194 = p.wrist_flexion_sign * (d.k51 - y[CC_WE]) + d.k59;
+        let t195 = t194 / p.we_mxsh_rad;
+        let t196 = (-t195.powi(2)).exp();
+        let t197 = R::select(ph[WE].active, t196, R::ZERO) + p.we_mxsl_per_rad * t194;
+        let t198 = p.we_mmax_nm * (we_activation * t197);
+        let t199 = t198.lt(::lanes::Scalar::<R>::lift(d.we_mh_floor));
+        let we_isometric_torque = ::lanes::Scalar::<R>::lift(d.we_mh_floor).max(t198);
+        let we_bh = p.we_mvsh
+            * (p.we_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
+        let t200 = we_sec_torque_active.lt(R::ZERO);
+        let t201 = R::ZERO.max(we_sec_torque_active);
+        let t202 = we_isometric_torque - t201;
+        let t203 = t201 + p.we_mvsh * we_isometric_torque;
+        let t204 = we_bh * t202 / t203;
+        let t205 = p.mvshl * we_bh;
+        let t206 = we_sec_torque_active - we_isometric_torque;
+        let we_lengthening_pole = d.mvml_minus_1
+            * (we_isometric_torque * d.we_pole_shape);
+        let t207 = we_lengthening_pole - t206;
+        let t208 = t206 / t207;
+        let t209 = p.lengthening_pole_fraction * we_lengthening_pole;
+        let t210 = d.pole_continuation_1 * we_lengthening_pole;
+        let t211 = (t206 - t209) / t210;
+        let t212 = d.pole_continuation_0 + t211;
+        let t213 = t206.lt(t209);
+        let t214 = we_sec_torque_active.lt(we_isometric_torque);
+        let we_sec_torque = R::select(ph[WE].active, we_sec_torque_active, R::ZERO);
+        let t215 = (t188 * d.we_k2pec).exp();
+        let we_pec_torque = d.we_k1pec * (-1.0 + t215) + p.we_pesl_nm_per_rad * t188;
+        let we_torque = we_sec_torque + we_pec_torque;
+        let shoulder_muscle_torque = se_torque - sf_torque;
+        let elbow_muscle_torque = ee_torque - ef_torque;
+        let wrist_muscle_torque = wf_torque - we_torque;
+        let t216 = shoulder_muscle_torque
+            - p.shoulder_viscosity_nm_s_per_rad * y[VELOCITY_SHOULDER]
+            - (t25 * t43
+                + (t23 * t42 + (t26 * t41 + (t19 * t38 + t24 * t40) - t25 * t36)))
+            - (-(d.k12 * t29) - d.k10 * (p.upper_arm_cm_from_proximal_m * s10)
+                - d.k11 * t29 + t49 + t52 + t53);
+        let t217 = 1.0 / mass_00;
+        let t218 = mass_01 * t217;
+        let t219 = mass_02 * t217;
+        let t220 = mass_11 - mass_00 * t218.powi(2);
+        let t221 = 1.0 / t220;
+        let t222 = t221 * (mass_12 - mass_00 * (t218 * t219));
+        let t223 = 1.0 / (d.mass_22 - mass_00 * t219.powi(2) - t220 * t222.powi(2));
+        let t224 = elbow_muscle_torque
+            - p.elbow_viscosity_nm_s_per_rad * y[VELOCITY_ELBOW]
+            - (t23 * t43
+                + (t44 + (t19 * t40 + (t5 * s4 + (t6 * s4 + (-2.0 * t30 - t20 * t26))))))
+            - (t49 + t52 + t53) - t216 * t218;
+        let wrist_acceleration = t223
+            * (t51
+                + (wrist_muscle_torque
+                    - p.wrist_viscosity_nm_s_per_rad * y[VELOCITY_WRIST]
+                    - (t23 * t41 + (t44 + (t9 * s8 - t30)) - t19 * t36)) - t216 * t219
+                - t222 * t224);
+        let elbow_acceleration = t221 * t224 - t222 * wrist_acceleration;
+        let shoulder_acceleration = t216 * t217 - t218 * elbow_acceleration
+            - t219 * wrist_acceleration;
+        let t225 = d.se_k2sec * t59;
+        let t226 = t58 * ::lanes::branch!(ph[SE].active, - t225, R::ZERO);
+        let t227 = t85 * ::lanes::branch!(ph[SF].active, d.sf_k2sec * t86, R::ZERO);
+        let t228 = R::select(ph[SF].active, t227, R::ZERO);
+        let t229 = -(d.k12 * (p.forearm_length_m * t48));
+        let t230 = d.k12 * (p.hand_cm_from_proximal_m * (t50 + s8 * (-t45 - t46)));
+        let t231 = -t230;
+        let t232 = -(d.k11 * (p.forearm_cm_from_proximal_m * t48));
+        let t233 = R::select(ph[SE].active, t226, R::ZERO)
+            + (-(d.se_k1pec * (d.se_k2pec * t83)) + d.k64)
+            - (t228 + (p.sf_pesl_nm_per_rad + d.sf_k1pec * (d.sf_k2pec * t109)))
+            - (-(t11 * d.k12) - p.upper_arm_cm_from_proximal_m * c10 * d.k10
+                - t11 * d.k11 + t232 + t231 + t229);
+        let t234 = -(t231 + t232 + t229);
+        let t235 = t234 - t218 * t233;
+        let t236 = t223 * (t230 - t219 * t233 - t222 * t235);
+        let t237 = t221 * t235 - t222 * t236;
+        let t238 = R::select(t67, R::ZERO, t226);
+        let t239 = R::select(t94, R::ZERO, t227);
+        let t240 = -t35;
+        let t241 = -(t25 * t35);
+        let t242 = -2.0 * t35;
+        let t243 = t23 * t35;
+        let t244 = -t16 - t15 + t240;
+        let t245 = d.ee_k2sec * t112;
+        let t246 = t111 * ::lanes::branch!(ph[EE].active, - t245, R::ZERO);
+        let t247 = t138 * ::lanes::branch!(ph[EF].active, d.ef_k2sec * t139, R::ZERO);
+        let t248 = R::select(ph[EF].active, t247, R::ZERO);
+        let t249 = -t243;
+        let t250 = t19 * t35;
+        let t251 = -t250;
+        let t252 = d.k6 * (-t31 - t32);
+        let t253 = 2.0 * t252;
+        let t254 = t27 + t252;
+        let t255 = t234
+            - (-2.0 * t243
+                + (t19 * (t242 + (-2.0 * t16 + -2.0 * t15)) + t24 * t244 - t26 * t35
+                    + t241) + t241)
+            - (wrist_acceleration * t252
+                + (shoulder_acceleration * (t28 + t253) + elbow_acceleration * t254));
+        let t256 = R::select(ph[EE].active, t246, R::ZERO)
+            + (-(d.ee_k1pec * (d.ee_k2pec * t136)) + d.k65)
+            - (t248 + (p.ef_pesl_nm_per_rad + d.ef_k1pec * (d.ef_k2pec * t162)))
+            - (t54 + (t19 * t244 + (c4 * t5 + c4 * t6)) + t249) + t234
+            - shoulder_acceleration * t254 - t218 * t255;
+        let t257 = t223
+            * (t230 - (t54 + t249 + t251) - shoulder_acceleration * t252 - t219 * t255
+                - t222 * t256);
+        let t258 = t221 * t256 - t222 * t257;
+        let t259 = R::select(t120, R::ZERO, t246);
+        let t260 = R::select(t147, R::ZERO, t247);
+        let t261 = -2.0 * t13;
+        let t262 = t261 + t240;
+        let t263 = t240 - t13;
+        let t264 = t13 * t25;
+        let t265 = d.wf_k2sec * t165;
+        let t266 = t164 * ::lanes::branch!(ph[WF].active, - t265, R::ZERO);
+        let t267 = t191 * ::lanes::branch!(ph[WE].active, d.we_k2sec * t192, R::ZERO);
+        let t268 = R::select(ph[WE].active, t267, R::ZERO);
+        let t269 = t22 + t252;
+        let t270 = t252 + t21;
+        let t271 = t55
+            - (t25 * t262
+                + (t23 * (t242 + t261)
+                    + (t26 * t263 + (-2.0 * t250 - t24 * t35) + t241)))
+            - (wrist_acceleration * t270
+                + (shoulder_acceleration * (t22 + t253) + elbow_acceleration * t269));
+        let t272 = t20 * elbow_acceleration;
+        let t273 = t55 - (t23 * t262 + (t54 + (-2.0 * t264 - t13 * t26 + t251)))
+            - (shoulder_acceleration * t269 + -2.0 * t272 - t20 * wrist_acceleration)
+            - t218 * t271;
+        let t274 = t223
+            * (t55
+                + (R::select(ph[WF].active, t266, R::ZERO)
+                    + (-(d.wf_k1pec * (d.wf_k2pec * t189)) + d.k66)
+                    - (t268 + (p.we_pesl_nm_per_rad + d.we_k1pec * (d.we_k2pec * t215)))
+                    - (t23 * t263 + (t54 + (c8 * t9 - t264)) + t251))
+                - (shoulder_acceleration * t270 - t272) - t219 * t271 - t222 * t273);
+        let t275 = t221 * t273 - t222 * t274;
+        let t276 = R::select(t173, R::ZERO, t266);
+        let t277 = R::select(t200, R::ZERO, t267);
+        let t278 = d.k67 - (y[VELOCITY_WRIST] * t42 + y[VELOCITY_ELBOW] * t38);
+        let t279 = y[VELOCITY_WRIST] * t43;
+        let t280 = d.k6 * (y[VELOCITY_SHOULDER] + t2) * t33;
+        let t281 = y[VELOCITY_ELBOW] * t40;
+        let t282 = -(y[VELOCITY_ELBOW] * t36);
+        let t283 = y[VELOCITY_WRIST] * t41;
+        let t284 = s8 * (d.k8 * (t1 + t2));
+        let t285 = -(t279 + (t280 + (t281 + (s4 * (d.k2 * t12) + s4 * (d.k5 * t12)))))
+            - t218 * t278;
+        let t286 = t223 * (-(t283 + (t280 + t284) + t282) - t219 * t278 - t222 * t285);
+        let t287 = t221 * t285 - t222 * t286;
+        let t288 = t279
+            + (y[VELOCITY_SHOULDER] * t38 + 2.0 * t281 - y[VELOCITY_WRIST] * t36);
+        let t289 = y[VELOCITY_SHOULDER] * d.k6 * t33;
+        let t290 = y[VELOCITY_WRIST] * t20;
+        let t291 = -2.0 * t290;
+        let t292 = d.k68
+            - (t289
+                + (y[VELOCITY_SHOULDER] * t40
+                    + (s4 * (y[VELOCITY_SHOULDER] * d.k2)
+                        + (s4 * (y[VELOCITY_SHOULDER] * d.k5) + t291)))) + t218 * t288;
+        let t293 = t223
+            * (t219 * t288 - (t289 + (t284 - t290) - y[VELOCITY_SHOULDER] * t36)
+                - t222 * t292);
+        let t294 = t221 * t292 - t222 * t293;
+        let t295 = y[VELOCITY_ELBOW] * t43
+            + (y[VELOCITY_SHOULDER] * t42 + (2.0 * t283 + t282));
+        let t296 = y[VELOCITY_ELBOW] * t20;
+        let t297 = t218 * t295
+            - (y[VELOCITY_SHOULDER] * t43 + (t289 + (t291 + -2.0 * t296)));
+        let t298 = t223
+            * (d.k69 - (y[VELOCITY_SHOULDER] * t41 + (t289 + (s8 * (t1 * d.k8) - t296)))
+                + t219 * t295 - t222 * t297);
+        let t299 = t221 * t297 - t222 * t298;
+        let t300 = t58 * R::select(ph[SE].active, t225, R::ZERO);
+        let t301 = R::select(ph[SE].active, t300, R::ZERO);
+        let t302 = t218 * t301;
+        let t303 = t223 * (t222 * t302 - t219 * t301);
+        let t304 = -(t221 * t302) - t222 * t303;
+        let t305 = ::lanes::branch!(
+            t66, R::ZERO, p.se_mmax_nm * (se_activation * (::lanes::branch!(ph[SE]
+            .active, - 2.0 * (t63 * (t62 * d.k70)), R::ZERO) + d.k71))
+        );
+        let t306 = p.se_mvsh * (p.se_mvvm_rad_s * (p.mver * (t305 / p.se_mmax_nm)));
+        let t307 = R::select(t67, R::ZERO, t300);
+        let t308 = p.mvshl * t306;
+        let t309 = t300 - t305;
+        let t310 = d.mvml_minus_1 * (d.se_pole_shape * t305);
+        let t311 = t218 * t228;
+        let t312 = t223 * (t219 * t228 - t222 * t311);
+        let t313 = t221 * t311 - t222 * t312;
+        let t314 = ::lanes::branch!(
+            t93, R::ZERO, p.sf_mmax_nm * (sf_activation * (::lanes::branch!(ph[SF]
+            .active, - 2.0 * (t90 * (t89 * d.k72)), R::ZERO) + d.k73))
+        );
+        let t315 = p.sf_mvsh * (p.sf_mvvm_rad_s * (p.mver * (t314 / p.sf_mmax_nm)));
+        let t316 = p.mvshl * t315;
+        let t317 = t227 - t314;
+        let t318 = d.mvml_minus_1 * (d.sf_pole_shape * t314);
+        let t319 = t111 * R::select(ph[EE].active, t245, R::ZERO);
+        let t320 = R::select(ph[EE].active, t319, R::ZERO);
+        let t321 = t223 * (t222 * t320);
+        let t322 = t221 * t320 + t222 * t321;
+        let t323 = ::lanes::branch!(
+            t119, R::ZERO, p.ee_mmax_nm * (ee_activation * (::lanes::branch!(ph[EE]
+            .active, - 2.0 * (t116 * (t115 * d.k74)), R::ZERO) + d.k75))
+        );
+        let t324 = p.ee_mvsh * (p.ee_mvvm_rad_s * (p.mver * (t323 / p.ee_mmax_nm)));
+        let t325 = R::select(t120, R::ZERO, t319);
+        let t326 = p.mvshl * t324;
+        let t327 = t319 - t323;
+        let t328 = d.mvml_minus_1 * (d.ee_pole_shape * t323);
+        let t329 = t223 * (t222 * t248);
+        let t330 = -(t221 * t248) - t222 * t329;
+        let t331 = ::lanes::branch!(
+            t146, R::ZERO, p.ef_mmax_nm * (ef_activation * (::lanes::branch!(ph[EF]
+            .active, - 2.0 * (t143 * (t142 * d.k76)), R::ZERO) + d.k77))
+        );
+        let t332 = p.ef_mvsh * (p.ef_mvvm_rad_s * (p.mver * (t331 / p.ef_mmax_nm)));
+        let t333 = p.mvshl * t332;
+        let t334 = t247 - t331;
+        let t335 = d.mvml_minus_1 * (d.ef_pole_shape * t331);
+        let t336 = t164 * R::select(ph[WF].active, t265, R::ZERO);
+        let t337 = t223 * R::select(ph[WF].active, t336, R::ZERO);
+        let t338 = t222 * t337;
+        let t339 = ::lanes::branch!(
+            t172, R::ZERO, p.wf_mmax_nm * (wf_activation * (::lanes::branch!(ph[WF]
+            .active, - 2.0 * (t169 * (t168 * d.k78)), R::ZERO) + d.k79))
+        );
+        let t340 = p.wf_mvsh * (p.wf_mvvm_rad_s * (p.mver * (t339 / p.wf_mmax_nm)));
+        let t341 = R::select(t173, R::ZERO, t336);
+        let t342 = p.mvshl * t340;
+        let t343 = t336 - t339;
+        let t344 = d.mvml_minus_1 * (d.wf_pole_shape * t339);
+        let t345 = t223 * t268;
+        let t346 = t222 * t345;
+        let t347 = ::lanes::branch!(
+            t199, R::ZERO, p.we_mmax_nm * (we_activation * (::lanes::branch!(ph[WE]
+            .active, - 2.0 * (t196 * (t195 * d.k80)), R::ZERO) + d.k81))
+        );
+        let t348 = p.we_mvsh * (p.we_mvvm_rad_s * (p.mver * (t347 / p.we_mmax_nm)));
+        let t349 = p.mvshl * t348;
+        let t350 = t267 - t347;
+        let t351 = d.mvml_minus_1 * (d.we_pole_shape * t347);
+        let t352 = ::lanes::branch!(
+            ph[SE].active, ph[SE].amp * (t57 * (- 1.0 / ph[SE].tau_s)), R::ZERO
+        );
+        let t353 = t60 * (d.se_k1sec * t352);
+        let t354 = ::lanes::branch!(
+            ph[SF].active, ph[SF].amp * (t84 * (- 1.0 / ph[SF].tau_s)), R::ZERO
+        );
+        let t355 = t87 * (d.sf_k1sec * t354);
+        let t356 = R::select(ph[SE].active, t353, R::ZERO)
+            - R::select(ph[SF].active, t355, R::ZERO);
+        let t357 = ::lanes::branch!(
+            ph[EE].active, ph[EE].amp * (t110 * (- 1.0 / ph[EE].tau_s)), R::ZERO
+        );
+        let t358 = t113 * (d.ee_k1sec * t357);
+        let t359 = ::lanes::branch!(
+            ph[EF].active, ph[EF].amp * (t137 * (- 1.0 / ph[EF].tau_s)), R::ZERO
+        );
+        let t360 = t140 * (d.ef_k1sec * t359);
+        let t361 = ::lanes::branch!(
+            ph[WF].active, ph[WF].amp * (t163 * (- 1.0 / ph[WF].tau_s)), R::ZERO
+        );
+        let t362 = t166 * (d.wf_k1sec * t361);
+        let t363 = ::lanes::branch!(
+            ph[WE].active, ph[WE].amp * (t190 * (- 1.0 / ph[WE].tau_s)), R::ZERO
+        );
+        let t364 = t193 * (d.we_k1sec * t363);
+        let t365 = R::select(ph[EE].active, t358, R::ZERO)
+            - R::select(ph[EF].active, t360, R::ZERO) - t218 * t356;
+        let t366 = t223
+            * (R::select(ph[WF].active, t362, R::ZERO)
+                - R::select(ph[WE].active, t364, R::ZERO) - t219 * t356 - t222 * t365);
+        let t367 = t221 * t365 - t222 * t366;
+        let t368 = ::lanes::branch!(t66, R::ZERO, p.se_mmax_nm * (t64 * t352));
+        let t369 = p.se_mvsh * (p.se_mvvm_rad_s * (p.mver * (t368 / p.se_mmax_nm)));
+        let t370 = R::select(t67, R::ZERO, t353);
+        let t371 = p.mvshl * t369;
+        let t372 = t353 - t368;
+        let t373 = d.mvml_minus_1 * (d.se_pole_shape * t368);
+        let t374 = ::lanes::branch!(t93, R::ZERO, p.sf_mmax_nm * (t91 * t354));
+        let t375 = p.sf_mvsh * (p.sf_mvvm_rad_s * (p.mver * (t374 / p.sf_mmax_nm)));
+        let t376 = R::select(t94, R::ZERO, t355);
+        let t377 = p.mvshl * t375;
+        let t378 = t355 - t374;
+        let t379 = d.mvml_minus_1 * (d.sf_pole_shape * t374);
+        let t380 = ::lanes::branch!(t119, R::ZERO, p.ee_mmax_nm * (t117 * t357));
+        let t381 = p.ee_mvsh * (p.ee_mvvm_rad_s * (p.mver * (t380 / p.ee_mmax_nm)));
+        let t382 = R::select(t120, R::ZERO, t358);
+        let t383 = p.mvshl * t381;
+        let t384 = t358 - t380;
+        let t385 = d.mvml_minus_1 * (d.ee_pole_shape * t380);
+        let t386 = ::lanes::branch!(t146, R::ZERO, p.ef_mmax_nm * (t144 * t359));
+        let t387 = p.ef_mvsh * (p.ef_mvvm_rad_s * (p.mver * (t386 / p.ef_mmax_nm)));
+        let t388 = R::select(t147, R::ZERO, t360);
+        let t389 = p.mvshl * t387;
+        let t390 = t360 - t386;
+        let t391 = d.mvml_minus_1 * (d.ef_pole_shape * t386);
+        let t392 = ::lanes::branch!(t172, R::ZERO, p.wf_mmax_nm * (t170 * t361));
+        let t393 = p.wf_mvsh * (p.wf_mvvm_rad_s * (p.mver * (t392 / p.wf_mmax_nm)));
+        let t394 = R::select(t173, R::ZERO, t362);
+        let t395 = p.mvshl * t393;
+        let t396 = t362 - t392;
+        let t397 = d.mvml_minus_1 * (d.wf_pole_shape * t392);
+        let t398 = ::lanes::branch!(t199, R::ZERO, p.we_mmax_nm * (t197 * t363));
+        let t399 = p.we_mvsh * (p.we_mvvm_rad_s * (p.mver * (t398 / p.we_mmax_nm)));
+        let t400 = R::select(t200, R::ZERO, t364);
+        let t401 = p.mvshl * t399;
+        let t402 = t364 - t398;
+        let t403 = d.mvml_minus_1 * (d.we_pole_shape * t398);
+        jac[JAC_VELOCITY_SHOULDER_BY_ANGLE_SHOULDER] = t217 * t233 - t218 * t237
+            - t219 * t236;
+        jac[JAC_VELOCITY_ELBOW_BY_ANGLE_SHOULDER] = t237;
+        jac[JAC_VELOCITY_WRIST_BY_ANGLE_SHOULDER] = t236;
+        jac[JAC_CC_SE_BY_ANGLE_SHOULDER] = ::lanes::branch!(
+            ph[SE].active, ::lanes::branch!(t81, - (se_bh * t238) / t70 - t71 * (t238 /
+            t70), ::lanes::branch!(t80, - (t72 * (t226 / t74 - t75 * (- t226 / t74))), -
+            (t72 * (t226 / t77)))), R::ZERO
+        );
+        jac[JAC_CC_SF_BY_ANGLE_SHOULDER] = ::lanes::branch!(
+            ph[SF].active, ::lanes::branch!(t108, - (sf_bh * t239) / t97 - t98 * (t239 /
+            t97), ::lanes::branch!(t107, - (t99 * (t227 / t101 - t102 * (- t227 /
+            t101))), - (t99 * (t227 / t104)))), R::ZERO
+        );
+        jac[JAC_VELOCITY_SHOULDER_BY_ANGLE_ELBOW] = t217 * t255 - t218 * t258
+            - t219 * t257;
+        jac[JAC_VELOCITY_ELBOW_BY_ANGLE_ELBOW] = t258;
+        jac[JAC_VELOCITY_WRIST_BY_ANGLE_ELBOW] = t257;
+        jac[JAC_CC_EE_BY_ANGLE_ELBOW] = ::lanes::branch!(
+            ph[EE].active, ::lanes::branch!(t134, - (ee_bh * t259) / t123 - t124 * (t259
+            / t123), ::lanes::branch!(t133, - (t125 * (t246 / t127 - t128 * (- t246 /
+            t127))), - (t125 * (t246 / t130)))), R::ZERO
+        );
+        jac[JAC_CC_EF_BY_ANGLE_ELBOW] = ::lanes::branch!(
+            ph[EF].active, ::lanes::branch!(t161, - (ef_bh * t260) / t150 - t151 * (t260
+            / t150), ::lanes::branch!(t160, - (t152 * (t247 / t154 - t155 * (- t247 /
+            t154))), - (t152 * (t247 / t157)))), R::ZERO
+        );
+        jac[JAC_VELOCITY_SHOULDER_BY_ANGLE_WRIST] = t217 * t271 - t218 * t275
+            - t219 * t274;
+        jac[JAC_VELOCITY_ELBOW_BY_ANGLE_WRIST] = t275;
+        jac[JAC_VELOCITY_WRIST_BY_ANGLE_WRIST] = t274;
+        jac[JAC_CC_WF_BY_ANGLE_WRIST] = ::lanes::branch!(
+            ph[WF].active, ::lanes::branch!(t187, - (wf_bh * t276) / t176 - t177 * (t276
+            / t176), ::lanes::branch!(t186, - (t178 * (t266 / t180 - t181 * (- t266 /
+            t180))), - (t178 * (t266 / t183)))), R::ZERO
+        );
+        jac[JAC_CC_WE_BY_ANGLE_WRIST] = ::lanes::branch!(
+            ph[WE].active, ::lanes::branch!(t214, - (we_bh * t277) / t203 - t204 * (t277
+            / t203), ::lanes::branch!(t213, - (t205 * (t267 / t207 - t208 * (- t267 /
+            t207))), - (t205 * (t267 / t210)))), R::ZERO
+        );
+        jac[JAC_ANGLE_SHOULDER_BY_VELOCITY_SHOULDER] = R::ONE;
+        jac[JAC_VELOCITY_SHOULDER_BY_VELOCITY_SHOULDER] = t217 * t278 - t218 * t287
+            - t219 * t286;
+        jac[JAC_VELOCITY_ELBOW_BY_VELOCITY_SHOULDER] = t287;
+        jac[JAC_VELOCITY_WRIST_BY_VELOCITY_SHOULDER] = t286;
+        jac[JAC_CC_SE_BY_VELOCITY_SHOULDER] = R::select(ph[SE].active, R::ZERO, R::ONE);
+        jac[JAC_CC_SF_BY_VELOCITY_SHOULDER] = R::select(
+            ph[SF].active,
+            R::ZERO,
+            R::splat(-1.0),
+        );
+        jac[JAC_ANGLE_ELBOW_BY_VELOCITY_ELBOW] = R::ONE;
+        jac[JAC_VELOCITY_SHOULDER_BY_VELOCITY_ELBOW] = -(t217 * t288) - t218 * t294
+            - t219 * t293;
+        jac[JAC_VELOCITY_ELBOW_BY_VELOCITY_ELBOW] = t294;
+        jac[JAC_VELOCITY_WRIST_BY_VELOCITY_ELBOW] = t293;
+        jac[JAC_CC_EE_BY_VELOCITY_ELBOW] = R::select(ph[EE].active, R::ZERO, R::ONE);
+        jac[JAC_CC_EF_BY_VELOCITY_ELBOW] = R::select(
+            ph[EF].active,
+            R::ZERO,
+            R::splat(-1.0),
+        );
+        jac[JAC_ANGLE_WRIST_BY_VELOCITY_WRIST] = R::ONE;
+        jac[JAC_VELOCITY_SHOULDER_BY_VELOCITY_WRIST] = -(t217 * t295) - t218 * t299
+            - t219 * t298;
+        jac[JAC_VELOCITY_ELBOW_BY_VELOCITY_WRIST] = t299;
+        jac[JAC_VELOCITY_WRIST_BY_VELOCITY_WRIST] = t298;
+        jac[JAC_CC_WF_BY_VELOCITY_WRIST] = R::select(ph[WF].active, R::ZERO, R::ONE);
+        jac[JAC_CC_WE_BY_VELOCITY_WRIST] = R::select(
+            ph[WE].active,
+            R::ZERO,
+            R::splat(-1.0),
+        );
+        jac[JAC_VELOCITY_SHOULDER_BY_CC_SE] = t217 * t301 - t218 * t304 - t219 * t303;
+        jac[JAC_VELOCITY_ELBOW_BY_CC_SE] = t304;
+        jac[JAC_VELOCITY_WRIST_BY_CC_SE] = t303;
+        jac[JAC_CC_SE_BY_CC_SE] = ::lanes::branch!(
+            ph[SE].active, ::lanes::branch!(t81, (t69 * t306 + se_bh * (t305 - t307)) /
+            t70 - t71 * ((t307 + p.se_mvsh * t305) / t70), ::lanes::branch!(t80, - (t75 *
+            t308 + t72 * (t309 / t74 - t75 * ((t310 - t309) / t74))), - (t79 * t308 + t72
+            * ((t309 - p.lengthening_pole_fraction * t310) / t77 - t78 * (d
+            .pole_continuation_1 * t310 / t77))))), R::ZERO
+        );
+        jac[JAC_VELOCITY_SHOULDER_BY_CC_SF] = -(t217 * t228) - t218 * t313 - t219 * t312;
+        jac[JAC_VELOCITY_ELBOW_BY_CC_SF] = t313;
+        jac[JAC_VELOCITY_WRIST_BY_CC_SF] = t312;
+        jac[JAC_CC_SF_BY_CC_SF] = ::lanes::branch!(
+            ph[SF].active, ::lanes::branch!(t108, (t96 * t315 + sf_bh * (t314 - t239)) /
+            t97 - t98 * ((t239 + p.sf_mvsh * t314) / t97), ::lanes::branch!(t107, - (t102
+            * t316 + t99 * (t317 / t101 - t102 * ((t318 - t317) / t101))), - (t106 * t316
+            + t99 * ((t317 - p.lengthening_pole_fraction * t318) / t104 - t105 * (d
+            .pole_continuation_1 * t318 / t104))))), R::ZERO
+        );
+        jac[JAC_VELOCITY_SHOULDER_BY_CC_EE] = t219 * t321 - t218 * t322;
+        jac[JAC_VELOCITY_ELBOW_BY_CC_EE] = t322;
+        jac[JAC_VELOCITY_WRIST_BY_CC_EE] = -t321;
+        jac[JAC_CC_EE_BY_CC_EE] = ::lanes::branch!(
+            ph[EE].active, ::lanes::branch!(t134, (t122 * t324 + ee_bh * (t323 - t325)) /
+            t123 - t124 * ((t325 + p.ee_mvsh * t323) / t123), ::lanes::branch!(t133, -
+            (t128 * t326 + t125 * (t327 / t127 - t128 * ((t328 - t327) / t127))), - (t132
+            * t326 + t125 * ((t327 - p.lengthening_pole_fraction * t328) / t130 - t131 *
+            (d.pole_continuation_1 * t328 / t130))))), R::ZERO
+        );
+        jac[JAC_VELOCITY_SHOULDER_BY_CC_EF] = -(t218 * t330) - t219 * t329;
+        jac[JAC_VELOCITY_ELBOW_BY_CC_EF] = t330;
+        jac[JAC_VELOCITY_WRIST_BY_CC_EF] = t329;
+        jac[JAC_CC_EF_BY_CC_EF] = ::lanes::branch!(
+            ph[EF].active, ::lanes::branch!(t161, (t149 * t332 + ef_bh * (t331 - t260)) /
+            t150 - t151 * ((t260 + p.ef_mvsh * t331) / t150), ::lanes::branch!(t160, -
+            (t155 * t333 + t152 * (t334 / t154 - t155 * ((t335 - t334) / t154))), - (t159
+            * t333 + t152 * ((t334 - p.lengthening_pole_fraction * t335) / t157 - t158 *
+            (d.pole_continuation_1 * t335 / t157))))), R::ZERO
+        );
+        jac[JAC_VELOCITY_SHOULDER_BY_CC_WF] = t218 * t338 - t219 * t337;
+        jac[JAC_VELOCITY_ELBOW_BY_CC_WF] = -t338;
+        jac[JAC_VELOCITY_WRIST_BY_CC_WF] = t337;
+        jac[JAC_CC_WF_BY_CC_WF] = ::lanes::branch!(
+            ph[WF].active, ::lanes::branch!(t187, (t175 * t340 + wf_bh * (t339 - t341)) /
+            t176 - t177 * ((t341 + p.wf_mvsh * t339) / t176), ::lanes::branch!(t186, -
+            (t181 * t342 + t178 * (t343 / t180 - t181 * ((t344 - t343) / t180))), - (t185
+            * t342 + t178 * ((t343 - p.lengthening_pole_fraction * t344) / t183 - t184 *
+            (d.pole_continuation_1 * t344 / t183))))), R::ZERO
+        );
+        jac[JAC_VELOCITY_SHOULDER_BY_CC_WE] = t219 * t345 - t218 * t346;
+        jac[JAC_VELOCITY_ELBOW_BY_CC_WE] = t346;
+        jac[JAC_VELOCITY_WRIST_BY_CC_WE] = -t345;
+        jac[JAC_CC_WE_BY_CC_WE] = ::lanes::branch!(
+            ph[WE].active, ::lanes::branch!(t214, (t202 * t348 + we_bh * (t347 - t277)) /
+            t203 - t204 * ((t277 + p.we_mvsh * t347) / t203), ::lanes::branch!(t213, -
+            (t208 * t349 + t205 * (t350 / t207 - t208 * ((t351 - t350) / t207))), - (t212
+            * t349 + t205 * ((t350 - p.lengthening_pole_fraction * t351) / t210 - t211 *
+            (d.pole_continuation_1 * t351 / t210))))), R::ZERO
+        );
+        dfdt[VELOCITY_SHOULDER] = t217 * t356 - t218 * t367 - t219 * t366;
+        dfdt[VELOCITY_ELBOW] = t367;
+        dfdt[VELOCITY_WRIST] = t366;
+        dfdt[CC_SE] = ::lanes::branch!(
+            ph[SE].active, ::lanes::branch!(t81, (t69 * t369 + se_bh * (t368 - t370)) /
+            t70 - t71 * ((t370 + p.se_mvsh * t368) / t70), ::lanes::branch!(t80, - (t75 *
+            t371 + t72 * (t372 / t74 - t75 * ((t373 - t372) / t74))), - (t79 * t371 + t72
+            * ((t372 - p.lengthening_pole_fraction * t373) / t77 - t78 * (d
+            .pole_continuation_1 * t373 / t77))))), R::ZERO
+        );
+        dfdt[CC_SF] = ::lanes::branch!(
+            ph[SF].active, ::lanes::branch!(t108, (t96 * t375 + sf_bh * (t374 - t376)) /
+            t97 - t98 * ((t376 + p.sf_mvsh * t374) / t97), ::lanes::branch!(t107, - (t102
+            * t377 + t99 * (t378 / t101 - t102 * ((t379 - t378) / t101))), - (t106 * t377
+            + t99 * ((t378 - p.lengthening_pole_fraction * t379) / t104 - t105 * (d
+            .pole_continuation_1 * t379 / t104))))), R::ZERO
+        );
+        dfdt[CC_EE] = ::lanes::branch!(
+            ph[EE].active, ::lanes::branch!(t134, (t122 * t381 + ee_bh * (t380 - t382)) /
+            t123 - t124 * ((t382 + p.ee_mvsh * t380) / t123), ::lanes::branch!(t133, -
+            (t128 * t383 + t125 * (t384 / t127 - t128 * ((t385 - t384) / t127))), - (t132
+            * t383 + t125 * ((t384 - p.lengthening_pole_fraction * t385) / t130 - t131 *
+            (d.pole_continuation_1 * t385 / t130))))), R::ZERO
+        );
+        dfdt[CC_EF] = ::lanes::branch!(
+            ph[EF].active, ::lanes::branch!(t161, (t149 * t387 + ef_bh * (t386 - t388)) /
+            t150 - t151 * ((t388 + p.ef_mvsh * t386) / t150), ::lanes::branch!(t160, -
+            (t155 * t389 + t152 * (t390 / t154 - t155 * ((t391 - t390) / t154))), - (t159
+            * t389 + t152 * ((t390 - p.lengthening_pole_fraction * t391) / t157 - t158 *
+            (d.pole_continuation_1 * t391 / t157))))), R::ZERO
+        );
+        dfdt[CC_WF] = ::lanes::branch!(
+            ph[WF].active, ::lanes::branch!(t187, (t175 * t393 + wf_bh * (t392 - t394)) /
+            t176 - t177 * ((t394 + p.wf_mvsh * t392) / t176), ::lanes::branch!(t186, -
+            (t181 * t395 + t178 * (t396 / t180 - t181 * ((t397 - t396) / t180))), - (t185
+            * t395 + t178 * ((t396 - p.lengthening_pole_fraction * t397) / t183 - t184 *
+            (d.pole_continuation_1 * t397 / t183))))), R::ZERO
+        );
+        dfdt[CC_WE] = ::lanes::branch!(
+            ph[WE].active, ::lanes::branch!(t214, (t202 * t399 + we_bh * (t398 - t400)) /
+            t203 - t204 * ((t400 + p.we_mvsh * t398) / t203), ::lanes::branch!(t213, -
+            (t208 * t401 + t205 * (t402 / t207 - t208 * ((t403 - t402) / t207))), - (t212
+            * t401 + t205 * ((t402 - p.lengthening_pole_fraction * t403) / t210 - t211 *
+            (d.pole_continuation_1 * t403 / t210))))), R::ZERO
+        );
+    }
     /// Each muscle's SEC + PEC torque (N·m, action frame): the `muscle_torque_nm` of
     /// [`Arm::outputs`], for less work (the limit checks read it at every sample).
     #[inline]

@@ -3679,6 +3679,1048 @@ where
             t220 / t143))))), R::ZERO
         );
     }
+    /// [`Arm::jacobian`] and [`Arm::time_derivative`] at one (t, y), as a step's start
+    /// needs them: one body, so what the two share (the muscles' exps, force
+    /// curves and their partials) is computed once. The same values, bit for bit.
+    /// Both arrays must arrive zeroed.
+    #[inline]
+    pub fn jacobian_and_time_derivative<R: Real>(
+        &self,
+        t: R,
+        y: &[R; DIM],
+        ph: &Phases<R>,
+        jac: &mut [R; DIM * DIM],
+        dfdt: &mut [R; DIM],
+    )
+    where
+        f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
+    {
+        self.jacobian_and_time_derivative_inline(t, y, ph, jac, dfdt)
+    }
+    /// [`Arm::jacobian_and_time_derivative`], always inlined: for a kernel that compiles it at its own
+    /// instruction set (`lanes::Isa::run`).
+    #[inline(always)]
+    pub fn jacobian_and_time_derivative_inline<R: Real>(
+        &self,
+        t: R,
+        y: &[R; DIM],
+        ph: &Phases<R>,
+        jac: &mut [R; DIM * DIM],
+        dfdt: &mut [R; DIM],
+    )
+    where
+        f64: Scalar<R>,
+        S: Scalar<R>,
+        R: Over<S>,
+    {
+        let (p, d) = (&self.p, &self.d);
+        let t1 = y[VELOCITY_SHOULDER] + y[VELOCITY_ELBOW];
+        let t2 = y[VELOCITY_WRIST] + t1;
+        let t3 = y[VELOCITY_SHOULDER] * t1;
+        let (s4, c4) = y[ANGLE_ELBOW].sin_cos();
+        let t5 = d.k2 * t3;
+        let t6 = t3 * d.k5;
+        let t7 = d.k6 * (y[VELOCITY_SHOULDER] * t2);
+        let (s8, c8) = y[ANGLE_WRIST].sin_cos();
+        let t9 = d.k8 * (t1 * t2);
+        let (s10, c10) = y[ANGLE_SHOULDER].sin_cos();
+        let t11 = p.upper_arm_length_m * c10;
+        let t12 = y[VELOCITY_SHOULDER] + t1;
+        let t13 = d.k8 * c8;
+        let t14 = 2.0 * t13;
+        let t15 = c4 * d.k5;
+        let t16 = d.k2 * c4;
+        let mass_11 = t14 + d.k14;
+        let mass_12 = t13 + d.mass_22;
+        let t17 = d.k2 * s4;
+        let t18 = d.k5 * s4;
+        let t19 = y[VELOCITY_SHOULDER] * y[VELOCITY_ELBOW];
+        let t20 = d.k8 * s8;
+        let t21 = -t20;
+        let t22 = -2.0 * t20;
+        let t23 = y[VELOCITY_SHOULDER] * y[VELOCITY_WRIST];
+        let t24 = y[VELOCITY_ELBOW] * y[VELOCITY_ELBOW];
+        let t25 = y[VELOCITY_ELBOW] * y[VELOCITY_WRIST];
+        let t26 = y[VELOCITY_WRIST] * y[VELOCITY_WRIST];
+        let t27 = -t17 - t18;
+        let t28 = -2.0 * t17 + -2.0 * t18;
+        let t29 = p.upper_arm_length_m * s10;
+        let t30 = t20 * t25;
+        let t31 = c8 * s4;
+        let t32 = c4 * s8;
+        let t33 = t31 + t32;
+        let t34 = c4 * c8 - s8 * s4;
+        let t35 = d.k6 * t34;
+        let mass_00 = 2.0 * t35 + (2.0 * t16 + (2.0 * t15 + (t14 + d.k13)));
+        let mass_01 = t35 + (t16 + (t15 + mass_11));
+        let mass_02 = mass_12 + t35;
+        let t36 = d.k6 * t33;
+        let t37 = -2.0 * t36;
+        let t38 = t28 + t37;
+        let t39 = -t36;
+        let t40 = t27 + t39;
+        let t41 = t21 + t39;
+        let t42 = t22 + t37;
+        let t43 = t22 + t39;
+        let t44 = t7 * t33;
+        let t45 = c4 * s10;
+        let t46 = c10 * s4;
+        let t47 = t45 + t46;
+        let t48 = c4 * c10 - s4 * s10;
+        let t49 = -(d.k11 * (p.forearm_cm_from_proximal_m * t47));
+        let t50 = c8 * t48;
+        let t51 = d.k12 * (p.hand_cm_from_proximal_m * (s8 * t48 + c8 * t47));
+        let t52 = -t51;
+        let t53 = -(d.k12 * (p.forearm_length_m * t47));
+        let t54 = t7 * t34;
+        let t55 = d.k12 * (p.hand_cm_from_proximal_m * (t50 - s8 * t47));
+        let t56 = -t;
+        let t57 = ((ph[SE].t0_s + t56) / ph[SE].tau_s).exp();
+        let se_activation = ::lanes::branch!(
+            ph[SE].active, ph[SE].base + ph[SE].amp * t57, R::ZERO
+        );
+        let se_sec_stretch = y[CC_SE] - y[ANGLE_SHOULDER];
+        let t58 = se_activation * d.se_k1sec;
+        let t59 = (se_sec_stretch * d.se_k2sec).exp();
+        let t60 = -1.0 + R::select(ph[SE].active, t59, R::ONE);
+        let se_sec_torque_active = t58 * t60;
+        let t61 = p.shoulder_flexion_sign * (y[CC_SE] + d.k18) + d.k19;
+        let t62 = t61 / p.se_mxsh_rad;
+        let t63 = (-t62.powi(2)).exp();
+        let t64 = R::select(ph[SE].active, t63, R::ZERO) + p.se_mxsl_per_rad * t61;
+        let t65 = p.se_mmax_nm * (se_activation * t64);
+        let t66 = t65.lt(::lanes::Scalar::<R>::lift(d.se_mh_floor));
+        let se_isometric_torque = ::lanes::Scalar::<R>::lift(d.se_mh_floor).max(t65);
+        let se_bh = p.se_mvsh
+            * (p.se_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - se_isometric_torque / p.se_mmax_nm)));
+        let t67 = se_sec_torque_active.lt(R::ZERO);
+        let t68 = R::ZERO.max(se_sec_torque_active);
+        let t69 = se_isometric_torque - t68;
+        let t70 = t68 + p.se_mvsh * se_isometric_torque;
+        let t71 = se_bh * t69 / t70;
+        let t72 = p.mvshl * se_bh;
+        let t73 = se_sec_torque_active - se_isometric_torque;
+        let se_lengthening_pole = d.mvml_minus_1
+            * (se_isometric_torque * d.se_pole_shape);
+        let t74 = se_lengthening_pole - t73;
+        let t75 = t73 / t74;
+        let t76 = p.lengthening_pole_fraction * se_lengthening_pole;
+        let t77 = se_lengthening_pole * d.pole_continuation_1;
+        let t78 = (t73 - t76) / t77;
+        let t79 = d.pole_continuation_0 + t78;
+        let t80 = t73.lt(t76);
+        let t81 = se_sec_torque_active.lt(se_isometric_torque);
+        let se_sec_torque = R::select(ph[SE].active, se_sec_torque_active, R::ZERO);
+        let t82 = y[ANGLE_SHOULDER] + d.k18;
+        let t83 = (-(t82 * d.se_k2pec)).exp();
+        let se_pec_torque = d.se_k1pec * (-1.0 + t83) - p.se_pesl_nm_per_rad * t82;
+        let se_torque = se_sec_torque + se_pec_torque;
+        let t84 = ((ph[SF].t0_s + t56) / ph[SF].tau_s).exp();
+        let sf_activation = ::lanes::branch!(
+            ph[SF].active, ph[SF].base + ph[SF].amp * t84, R::ZERO
+        );
+        let sf_sec_stretch = y[ANGLE_SHOULDER] + y[CC_SF];
+        let t85 = sf_activation * d.sf_k1sec;
+        let t86 = (sf_sec_stretch * d.sf_k2sec).exp();
+        let t87 = -1.0 + R::select(ph[SF].active, t86, R::ONE);
+        let sf_sec_torque_active = t85 * t87;
+        let t88 = p.shoulder_flexion_sign * (d.k18 - y[CC_SF]) + d.k29;
+        let t89 = t88 / p.sf_mxsh_rad;
+        let t90 = (-t89.powi(2)).exp();
+        let t91 = R::select(ph[SF].active, t90, R::ZERO) + p.sf_mxsl_per_rad * t88;
+        let t92 = p.sf_mmax_nm * (sf_activation * t91);
+        let t93 = t92.lt(::lanes::Scalar::<R>::lift(d.sf_mh_floor));
+        let sf_isometric_torque = ::lanes::Scalar::<R>::lift(d.sf_mh_floor).max(t92);
+        let sf_bh = p.sf_mvsh
+            * (p.sf_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - sf_isometric_torque / p.sf_mmax_nm)));
+        let t94 = sf_sec_torque_active.lt(R::ZERO);
+        let t95 = R::ZERO.max(sf_sec_torque_active);
+        let t96 = sf_isometric_torque - t95;
+        let t97 = t95 + p.sf_mvsh * sf_isometric_torque;
+        let t98 = sf_bh * t96 / t97;
+        let t99 = p.mvshl * sf_bh;
+        let t100 = sf_sec_torque_active - sf_isometric_torque;
+        let sf_lengthening_pole = d.mvml_minus_1
+            * (sf_isometric_torque * d.sf_pole_shape);
+        let t101 = sf_lengthening_pole - t100;
+        let t102 = t100 / t101;
+        let t103 = p.lengthening_pole_fraction * sf_lengthening_pole;
+        let t104 = d.pole_continuation_1 * sf_lengthening_pole;
+        let t105 = (t100 - t103) / t104;
+        let t106 = d.pole_continuation_0 + t105;
+        let t107 = t100.lt(t103);
+        let t108 = sf_sec_torque_active.lt(sf_isometric_torque);
+        let sf_sec_torque = R::select(ph[SF].active, sf_sec_torque_active, R::ZERO);
+        let t109 = (t82 * d.sf_k2pec).exp();
+        let sf_pec_torque = d.sf_k1pec * (-1.0 + t109) + p.sf_pesl_nm_per_rad * t82;
+        let sf_torque = sf_sec_torque + sf_pec_torque;
+        let t110 = ((ph[EE].t0_s + t56) / ph[EE].tau_s).exp();
+        let ee_activation = ::lanes::branch!(
+            ph[EE].active, ph[EE].base + ph[EE].amp * t110, R::ZERO
+        );
+        let ee_sec_stretch = y[CC_EE] - y[ANGLE_ELBOW];
+        let t111 = ee_activation * d.ee_k1sec;
+        let t112 = (ee_sec_stretch * d.ee_k2sec).exp();
+        let t113 = -1.0 + R::select(ph[EE].active, t112, R::ONE);
+        let ee_sec_torque_active = t111 * t113;
+        let t114 = p.elbow_flexion_sign * (y[CC_EE] + d.k36) + d.k37;
+        let t115 = t114 / p.ee_mxsh_rad;
+        let t116 = (-t115.powi(2)).exp();
+        let t117 = R::select(ph[EE].active, t116, R::ZERO) + p.ee_mxsl_per_rad * t114;
+        let t118 = p.ee_mmax_nm * (ee_activation * t117);
+        let t119 = t118.lt(::lanes::Scalar::<R>::lift(d.ee_mh_floor));
+        let ee_isometric_torque = ::lanes::Scalar::<R>::lift(d.ee_mh_floor).max(t118);
+        let ee_bh = p.ee_mvsh
+            * (p.ee_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - ee_isometric_torque / p.ee_mmax_nm)));
+        let t120 = ee_sec_torque_active.lt(R::ZERO);
+        let t121 = R::ZERO.max(ee_sec_torque_active);
+        let t122 = ee_isometric_torque - t121;
+        let t123 = t121 + p.ee_mvsh * ee_isometric_torque;
+        let t124 = ee_bh * t122 / t123;
+        let t125 = p.mvshl * ee_bh;
+        let t126 = ee_sec_torque_active - ee_isometric_torque;
+        let ee_lengthening_pole = d.mvml_minus_1
+            * (ee_isometric_torque * d.ee_pole_shape);
+        let t127 = ee_lengthening_pole - t126;
+        let t128 = t126 / t127;
+        let t129 = p.lengthening_pole_fraction * ee_lengthening_pole;
+        let t130 = d.pole_continuation_1 * ee_lengthening_pole;
+        let t131 = (t126 - t129) / t130;
+        let t132 = d.pole_continuation_0 + t131;
+        let t133 = t126.lt(t129);
+        let t134 = ee_sec_torque_active.lt(ee_isometric_torque);
+        let ee_sec_torque = R::select(ph[EE].active, ee_sec_torque_active, R::ZERO);
+        let t135 = y[ANGLE_ELBOW] + d.k36;
+        let t136 = (-(t135 * d.ee_k2pec)).exp();
+        let ee_pec_torque = d.ee_k1pec * (-1.0 + t136) - p.ee_pesl_nm_per_rad * t135;
+        let ee_torque = ee_sec_torque + ee_pec_torque;
+        let t137 = ((ph[EF].t0_s + t56) / ph[EF].tau_s).exp();
+        let ef_activation = ::lanes::branch!(
+            ph[EF].active, ph[EF].base + ph[EF].amp * t137, R::ZERO
+        );
+        let ef_sec_stretch = y[ANGLE_ELBOW] + y[CC_EF];
+        let t138 = ef_activation * d.ef_k1sec;
+        let t139 = (ef_sec_stretch * d.ef_k2sec).exp();
+        let t140 = -1.0 + R::select(ph[EF].active, t139, R::ONE);
+        let ef_sec_torque_active = t138 * t140;
+        let t141 = p.elbow_flexion_sign * (d.k36 - y[CC_EF]) + d.k44;
+        let t142 = t141 / p.ef_mxsh_rad;
+        let t143 = (-t142.powi(2)).exp();
+        let t144 = R::select(ph[EF].active, t143, R::ZERO) + p.ef_mxsl_per_rad * t141;
+        let t145 = p.ef_mmax_nm * (ef_activation * t144);
+        let t146 = t145.lt(::lanes::Scalar::<R>::lift(d.ef_mh_floor));
+        let ef_isometric_torque = ::lanes::Scalar::<R>::lift(d.ef_mh_floor).max(t145);
+        let ef_bh = p.ef_mvsh
+            * (p.ef_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - ef_isometric_torque / p.ef_mmax_nm)));
+        let t147 = ef_sec_torque_active.lt(R::ZERO);
+        let t148 = R::ZERO.max(ef_sec_torque_active);
+        let t149 = ef_isometric_torque - t148;
+        let t150 = t148 + p.ef_mvsh * ef_isometric_torque;
+        let t151 = ef_bh * t149 / t150;
+        let t152 = p.mvshl * ef_bh;
+        let t153 = ef_sec_torque_active - ef_isometric_torque;
+        let ef_lengthening_pole = d.mvml_minus_1
+            * (ef_isometric_torque * d.ef_pole_shape);
+        let t154 = ef_lengthening_pole - t153;
+        let t155 = t153 / t154;
+        let t156 = p.lengthening_pole_fraction * ef_lengthening_pole;
+        let t157 = d.pole_continuation_1 * ef_lengthening_pole;
+        let t158 = (t153 - t156) / t157;
+        let t159 = d.pole_continuation_0 + t158;
+        let t160 = t153.lt(t156);
+        let t161 = ef_sec_torque_active.lt(ef_isometric_torque);
+        let ef_sec_torque = R::select(ph[EF].active, ef_sec_torque_active, R::ZERO);
+        let t162 = (t135 * d.ef_k2pec).exp();
+        let ef_pec_torque = d.ef_k1pec * (-1.0 + t162) + p.ef_pesl_nm_per_rad * t135;
+        let ef_torque = ef_sec_torque + ef_pec_torque;
+        let t163 = ((ph[WF].t0_s + t56) / ph[WF].tau_s).exp();
+        let wf_activation = ::lanes::branch!(
+            ph[WF].active, ph[WF].base + ph[WF].amp * t163, R::ZERO
+        );
+        let wf_sec_stretch = y[CC_WF] - y[ANGLE_WRIST];
+        let t164 = wf_activation * d.wf_k1sec;
+        let t165 = (wf_sec_stretch * d.wf_k2sec).exp();
+        let t166 = -1.0 + R::select(ph[WF].active, t165, R::ONE);
+        let wf_sec_torque_active = t164 * t166;
+        let t167 = p.wrist_flexion_sign * (y[CC_WF] + d.k51) + d.k52;
+        let t168 = t167 / p.wf_mxsh_rad;
+        let t169 = (-t168.powi(2)).exp();
+        let t170 = R::select(ph[WF].active, t169, R::ZERO) + p.wf_mxsl_per_rad * t167;
+        let t171 = p.wf_mmax_nm * (wf_activation * t170);
+        let t172 = t171.lt(::lanes::Scalar::<R>::lift(d.wf_mh_floor));
+        let wf_isometric_torque = ::lanes::Scalar::<R>::lift(d.wf_mh_floor).max(t171);
+        let wf_bh = p.wf_mvsh
+            * (p.wf_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - wf_isometric_torque / p.wf_mmax_nm)));
+        let t173 = wf_sec_torque_active.lt(R::ZERO);
+        let t174 = R::ZERO.max(wf_sec_torque_active);
+        let t175 = wf_isometric_torque - t174;
+        let t176 = t174 + p.wf_mvsh * wf_isometric_torque;
+        let t177 = wf_bh * t175 / t176;
+        let t178 = p.mvshl * wf_bh;
+        let t179 = wf_sec_torque_active - wf_isometric_torque;
+        let wf_lengthening_pole = d.mvml_minus_1
+            * (wf_isometric_torque * d.wf_pole_shape);
+        let t180 = wf_lengthening_pole - t179;
+        let t181 = t179 / t180;
+        let t182 = p.lengthening_pole_fraction * wf_lengthening_pole;
+        let t183 = d.pole_continuation_1 * wf_lengthening_pole;
+        let t184 = (t179 - t182) / t183;
+        let t185 = d.pole_continuation_0 + t184;
+        let t186 = t179.lt(t182);
+        let t187 = wf_sec_torque_active.lt(wf_isometric_torque);
+        let wf_sec_torque = R::select(ph[WF].active, wf_sec_torque_active, R::ZERO);
+        let t188 = y[ANGLE_WRIST] + d.k51;
+        let t189 = (-(t188 * d.wf_k2pec)).exp();
+        let wf_pec_torque = d.wf_k1pec * (-1.0 + t189) - p.wf_pesl_nm_per_rad * t188;
+        let wf_torque = wf_sec_torque + wf_pec_torque;
+        let t190 = ((ph[WE].t0_s + t56) / ph[WE].tau_s).exp();
+        let we_activation = ::lanes::branch!(
+            ph[WE].active, ph[WE].base + ph[WE].amp * t190, R::ZERO
+        );
+        let we_sec_stretch = y[ANGLE_WRIST] + y[CC_WE];
+        let t191 = we_activation * d.we_k1sec;
+        let t192 = (we_sec_stretch * d.we_k2sec).exp();
+        let t193 = -1.0 + R::select(ph[WE].active, t192, R::ONE);
+        let we_sec_torque_active = t191 * t193;
+        let t194 = p.wrist_flexion_sign * (d.k51 - y[CC_WE]) + d.k59;
+        let t195 = t194 / p.we_mxsh_rad;
+        let t196 = (-t195.powi(2)).exp();
+        let t197 = R::select(ph[WE].active, t196, R::ZERO) + p.we_mxsl_per_rad * t194;
+        let t198 = p.we_mmax_nm * (we_activation * t197);
+        let t199 = t198.lt(::lanes::Scalar::<R>::lift(d.we_mh_floor));
+        let we_isometric_torque = ::lanes::Scalar::<R>::lift(d.we_mh_floor).max(t198);
+        let we_bh = p.we_mvsh
+            * (p.we_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - we_isometric_torque / p.we_mmax_nm)));
+        let t200 = we_sec_torque_active.lt(R::ZERO);
+        let t201 = R::ZERO.max(we_sec_torque_active);
+        let t202 = we_isometric_torque - t201;
+        let t203 = t201 + p.we_mvsh * we_isometric_torque;
+        let t204 = we_bh * t202 / t203;
+        let t205 = p.mvshl * we_bh;
+        let t206 = we_sec_torque_active - we_isometric_torque;
+        let we_lengthening_pole = d.mvml_minus_1
+            * (we_isometric_torque * d.we_pole_shape);
+        let t207 = we_lengthening_pole - t206;
+        let t208 = t206 / t207;
+        let t209 = p.lengthening_pole_fraction * we_lengthening_pole;
+        let t210 = d.pole_continuation_1 * we_lengthening_pole;
+        let t211 = (t206 - t209) / t210;
+        let t212 = d.pole_continuation_0 + t211;
+        let t213 = t206.lt(t209);
+        let t214 = we_sec_torque_active.lt(we_isometric_torque);
+        let we_sec_torque = R::select(ph[WE].active, we_sec_torque_active, R::ZERO);
+        let t215 = (t188 * d.we_k2pec).exp();
+        let we_pec_torque = d.we_k1pec * (-1.0 + t215) + p.we_pesl_nm_per_rad * t188;
+        let we_torque = we_sec_torque + we_pec_torque;
+        let tl_angle = p.tl_elbow_ratio * y[ANGLE_ELBOW]
+            + p.tl_shoulder_ratio * y[ANGLE_SHOULDER];
+        let t216 = ((ph[TL].t0_s + t56) / ph[TL].tau_s).exp();
+        let tl_activation = ::lanes::branch!(
+            ph[TL].active, ph[TL].base + ph[TL].amp * t216, R::ZERO
+        );
+        let tl_sec_stretch = y[CC_TL] - tl_angle;
+        let t217 = tl_activation * d.tl_k1sec;
+        let t218 = (tl_sec_stretch * d.tl_k2sec).exp();
+        let t219 = -1.0 + R::select(ph[TL].active, t218, R::ONE);
+        let tl_sec_torque_active = t217 * t219;
+        let t220 = p.elbow_flexion_sign * (y[CC_TL] + d.k66) + d.k67;
+        let t221 = t220 / p.tl_mxsh_rad;
+        let t222 = (-t221.powi(2)).exp();
+        let t223 = R::select(ph[TL].active, t222, R::ZERO) + p.tl_mxsl_per_rad * t220;
+        let t224 = p.tl_mmax_nm * (tl_activation * t223);
+        let t225 = t224.lt(::lanes::Scalar::<R>::lift(d.tl_mh_floor));
+        let tl_isometric_torque = ::lanes::Scalar::<R>::lift(d.tl_mh_floor).max(t224);
+        let tl_bh = p.tl_mvsh
+            * (p.tl_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - tl_isometric_torque / p.tl_mmax_nm)));
+        let t226 = tl_sec_torque_active.lt(R::ZERO);
+        let t227 = R::ZERO.max(tl_sec_torque_active);
+        let t228 = tl_isometric_torque - t227;
+        let t229 = t227 + p.tl_mvsh * tl_isometric_torque;
+        let t230 = tl_bh * t228 / t229;
+        let t231 = p.mvshl * tl_bh;
+        let t232 = tl_sec_torque_active - tl_isometric_torque;
+        let tl_lengthening_pole = d.mvml_minus_1
+            * (tl_isometric_torque * d.tl_pole_shape);
+        let t233 = tl_lengthening_pole - t232;
+        let t234 = t232 / t233;
+        let t235 = p.lengthening_pole_fraction * tl_lengthening_pole;
+        let t236 = d.pole_continuation_1 * tl_lengthening_pole;
+        let t237 = (t232 - t235) / t236;
+        let t238 = d.pole_continuation_0 + t237;
+        let t239 = t232.lt(t235);
+        let t240 = tl_sec_torque_active.lt(tl_isometric_torque);
+        let tl_sec_torque = R::select(ph[TL].active, tl_sec_torque_active, R::ZERO);
+        let t241 = tl_angle + d.k66;
+        let t242 = (-(t241 * d.tl_k2pec)).exp();
+        let tl_pec_torque = d.tl_k1pec * (-1.0 + t242) - p.tl_pesl_nm_per_rad * t241;
+        let tl_torque = tl_sec_torque + tl_pec_torque;
+        let bl_angle = p.bl_elbow_ratio * y[ANGLE_ELBOW]
+            + p.bl_shoulder_ratio * y[ANGLE_SHOULDER];
+        let t243 = ((ph[BL].t0_s + t56) / ph[BL].tau_s).exp();
+        let bl_activation = ::lanes::branch!(
+            ph[BL].active, ph[BL].base + ph[BL].amp * t243, R::ZERO
+        );
+        let bl_sec_stretch = bl_angle + y[CC_BL];
+        let t244 = bl_activation * d.bl_k1sec;
+        let t245 = (bl_sec_stretch * d.bl_k2sec).exp();
+        let t246 = -1.0 + R::select(ph[BL].active, t245, R::ONE);
+        let bl_sec_torque_active = t244 * t246;
+        let t247 = p.elbow_flexion_sign * (-y[CC_BL] + d.k74) + d.k75;
+        let t248 = t247 / p.bl_mxsh_rad;
+        let t249 = (-t248.powi(2)).exp();
+        let t250 = R::select(ph[BL].active, t249, R::ZERO) + p.bl_mxsl_per_rad * t247;
+        let t251 = p.bl_mmax_nm * (bl_activation * t250);
+        let t252 = t251.lt(::lanes::Scalar::<R>::lift(d.bl_mh_floor));
+        let bl_isometric_torque = ::lanes::Scalar::<R>::lift(d.bl_mh_floor).max(t251);
+        let bl_bh = p.bl_mvsh
+            * (p.bl_mvvm_rad_s
+                * (1.0 - p.mver * (1.0 - bl_isometric_torque / p.bl_mmax_nm)));
+        let t253 = bl_sec_torque_active.lt(R::ZERO);
+        let t254 = R::ZERO.max(bl_sec_torque_active);
+        let t255 = bl_isometric_torque - t254;
+        let t256 = t254 + p.bl_mvsh * bl_isometric_torque;
+        let t257 = bl_bh * t255 / t256;
+        let t258 = p.mvshl * bl_bh;
+        let t259 = bl_sec_torque_active - bl_isometric_torque;
+        let bl_lengthening_pole = d.mvml_minus_1
+            * (bl_isometric_torque * d.bl_pole_shape);
+        let t260 = bl_lengthening_pole - t259;
+        let t261 = t259 / t260;
+        let t262 = p.lengthening_pole_fraction * bl_lengthening_pole;
+        let t263 = d.pole_continuation_1 * bl_lengthening_pole;
+        let t264 = (t259 - t262) / t263;
+        let t265 = d.pole_continuation_0 + t264;
+        let t266 = t259.lt(t262);
+        let t267 = bl_sec_torque_active.lt(bl_isometric_torque);
+        let bl_sec_torque = R::select(ph[BL].active, bl_sec_torque_active, R::ZERO);
+        let t268 = bl_angle + d.k74;
+        let t269 = (t268 * d.bl_k2pec).exp();
+        let bl_pec_torque = d.bl_k1pec * (-1.0 + t269) + p.bl_pesl_nm_per_rad * t268;
+        let bl_torque = bl_sec_torque + bl_pec_torque;
+        let shoulder_muscle_torque = p.tl_shoulder_ratio * tl_torque
+            + (se_torque - sf_torque) - p.bl_shoulder_ratio * bl_torque;
+        let elbow_muscle_torque = p.tl_elbow_ratio * tl_torque + (ee_torque - ef_torque)
+            - p.bl_elbow_ratio * bl_torque;
+        let wrist_muscle_torque = wf_torque - we_torque;
+        let t270 = shoulder_muscle_torque
+            - p.shoulder_viscosity_nm_s_per_rad * y[VELOCITY_SHOULDER]
+            - (t25 * t43
+                + (t23 * t42 + (t26 * t41 + (t19 * t38 + t24 * t40) - t25 * t36)))
+            - (-(d.k12 * t29) - d.k10 * (p.upper_arm_cm_from_proximal_m * s10)
+                - d.k11 * t29 + t49 + t52 + t53);
+        let t271 = 1.0 / mass_00;
+        let t272 = mass_01 * t271;
+        let t273 = mass_02 * t271;
+        let t274 = mass_11 - mass_00 * t272.powi(2);
+        let t275 = 1.0 / t274;
+        let t276 = t275 * (mass_12 - mass_00 * (t272 * t273));
+        let t277 = 1.0 / (d.mass_22 - mass_00 * t273.powi(2) - t274 * t276.powi(2));
+        let t278 = elbow_muscle_torque
+            - p.elbow_viscosity_nm_s_per_rad * y[VELOCITY_ELBOW]
+            - (t23 * t43
+                + (t44 + (t19 * t40 + (t5 * s4 + (t6 * s4 + (-2.0 * t30 - t20 * t26))))))
+            - (t49 + t52 + t53) - t270 * t272;
+        let wrist_acceleration = t277
+            * (t51
+                + (wrist_muscle_torque
+                    - p.wrist_viscosity_nm_s_per_rad * y[VELOCITY_WRIST]
+                    - (t23 * t41 + (t44 + (t9 * s8 - t30)) - t19 * t36)) - t270 * t273
+                - t276 * t278);
+        let elbow_acceleration = t275 * t278 - t276 * wrist_acceleration;
+        let shoulder_acceleration = t270 * t271 - t272 * elbow_acceleration
+            - t273 * wrist_acceleration;
+        let t279 = t244 * ::lanes::branch!(ph[BL].active, t245 * d.k80, R::ZERO);
+        let t280 = R::select(ph[BL].active, t279, R::ZERO)
+            + (d.bl_k1pec * (t269 * d.k81) + d.k82);
+        let t281 = t217 * ::lanes::branch!(ph[TL].active, - (t218 * d.k83), R::ZERO);
+        let t282 = R::select(ph[TL].active, t281, R::ZERO)
+            + (-(d.tl_k1pec * (t242 * d.k84)) + d.k85);
+        let t283 = d.se_k2sec * t59;
+        let t284 = t58 * ::lanes::branch!(ph[SE].active, - t283, R::ZERO);
+        let t285 = t85 * ::lanes::branch!(ph[SF].active, d.sf_k2sec * t86, R::ZERO);
+        let t286 = R::select(ph[SF].active, t285, R::ZERO);
+        let t287 = -(d.k12 * (p.forearm_length_m * t48));
+        let t288 = d.k12 * (p.hand_cm_from_proximal_m * (t50 + s8 * (-t45 - t46)));
+        let t289 = -t288;
+        let t290 = -(d.k11 * (p.forearm_cm_from_proximal_m * t48));
+        let t291 = p.tl_shoulder_ratio * t282
+            + (R::select(ph[SE].active, t284, R::ZERO)
+                + (-(d.se_k1pec * (d.se_k2pec * t83)) + d.k86)
+                - (t286 + (p.sf_pesl_nm_per_rad + d.sf_k1pec * (d.sf_k2pec * t109))))
+            - p.bl_shoulder_ratio * t280
+            - (-(t11 * d.k12) - p.upper_arm_cm_from_proximal_m * c10 * d.k10
+                - t11 * d.k11 + t290 + t289 + t287);
+        let t292 = -(t289 + t290 + t287);
+        let t293 = p.tl_elbow_ratio * t282 - p.bl_elbow_ratio * t280 + t292
+            - t272 * t291;
+        let t294 = t277 * (t288 - t273 * t291 - t276 * t293);
+        let t295 = t275 * t293 - t276 * t294;
+        let t296 = R::select(t67, R::ZERO, t284);
+        let t297 = R::select(t94, R::ZERO, t285);
+        let t298 = R::select(t226, R::ZERO, t281);
+        let t299 = R::select(t253, R::ZERO, t279);
+        let t300 = t244 * ::lanes::branch!(ph[BL].active, t245 * d.k87, R::ZERO);
+        let t301 = R::select(ph[BL].active, t300, R::ZERO)
+            + (d.bl_k1pec * (t269 * d.k88) + d.k89);
+        let t302 = t217 * ::lanes::branch!(ph[TL].active, - (t218 * d.k90), R::ZERO);
+        let t303 = R::select(ph[TL].active, t302, R::ZERO)
+            + (-(d.tl_k1pec * (t242 * d.k91)) + d.k92);
+        let t304 = -t35;
+        let t305 = -(t25 * t35);
+        let t306 = -2.0 * t35;
+        let t307 = t23 * t35;
+        let t308 = -t16 - t15 + t304;
+        let t309 = d.ee_k2sec * t112;
+        let t310 = t111 * ::lanes::branch!(ph[EE].active, - t309, R::ZERO);
+        let t311 = t138 * ::lanes::branch!(ph[EF].active, d.ef_k2sec * t139, R::ZERO);
+        let t312 = R::select(ph[EF].active, t311, R::ZERO);
+        let t313 = -t307;
+        let t314 = t19 * t35;
+        let t315 = -t314;
+        let t316 = d.k6 * (-t31 - t32);
+        let t317 = 2.0 * t316;
+        let t318 = t27 + t316;
+        let t319 = p.tl_shoulder_ratio * t303 - p.bl_shoulder_ratio * t301
+            - (-2.0 * t307
+                + (t19 * (t306 + (-2.0 * t16 + -2.0 * t15)) + t24 * t308 - t26 * t35
+                    + t305) + t305) + t292
+            - (wrist_acceleration * t316
+                + (shoulder_acceleration * (t28 + t317) + elbow_acceleration * t318));
+        let t320 = p.tl_elbow_ratio * t303
+            + (R::select(ph[EE].active, t310, R::ZERO)
+                + (-(d.ee_k1pec * (d.ee_k2pec * t136)) + d.k93)
+                - (t312 + (p.ef_pesl_nm_per_rad + d.ef_k1pec * (d.ef_k2pec * t162))))
+            - p.bl_elbow_ratio * t301 - (t54 + (t19 * t308 + (c4 * t5 + c4 * t6)) + t313)
+            + t292 - shoulder_acceleration * t318 - t272 * t319;
+        let t321 = t277
+            * (t288 - (t54 + t313 + t315) - shoulder_acceleration * t316 - t273 * t319
+                - t276 * t320);
+        let t322 = t275 * t320 - t276 * t321;
+        let t323 = R::select(t120, R::ZERO, t310);
+        let t324 = R::select(t147, R::ZERO, t311);
+        let t325 = R::select(t226, R::ZERO, t302);
+        let t326 = R::select(t253, R::ZERO, t300);
+        let t327 = -2.0 * t13;
+        let t328 = t327 + t304;
+        let t329 = t304 - t13;
+        let t330 = t13 * t25;
+        let t331 = d.wf_k2sec * t165;
+        let t332 = t164 * ::lanes::branch!(ph[WF].active, - t331, R::ZERO);
+        let t333 = t191 * ::lanes::branch!(ph[WE].active, d.we_k2sec * t192, R::ZERO);
+        let t334 = R::select(ph[WE].active, t333, R::ZERO);
+        let t335 = t22 + t316;
+        let t336 = t316 + t21;
+        let t337 = t55
+            - (t25 * t328
+                + (t23 * (t306 + t327)
+                    + (t26 * t329 + (-2.0 * t314 - t24 * t35) + t305)))
+            - (wrist_acceleration * t336
+                + (shoulder_acceleration * (t22 + t317) + elbow_acceleration * t335));
+        let t338 = t20 * elbow_acceleration;
+        let t339 = t55 - (t23 * t328 + (t54 + (-2.0 * t330 - t13 * t26 + t315)))
+            - (shoulder_acceleration * t335 + -2.0 * t338 - t20 * wrist_acceleration)
+            - t272 * t337;
+        let t340 = t277
+            * (t55
+                + (R::select(ph[WF].active, t332, R::ZERO)
+                    + (-(d.wf_k1pec * (d.wf_k2pec * t189)) + d.k94)
+                    - (t334 + (p.we_pesl_nm_per_rad + d.we_k1pec * (d.we_k2pec * t215)))
+                    - (t23 * t329 + (t54 + (c8 * t9 - t330)) + t315))
+                - (shoulder_acceleration * t336 - t338) - t273 * t337 - t276 * t339);
+        let t341 = t275 * t339 - t276 * t340;
+        let t342 = R::select(t173, R::ZERO, t332);
+        let t343 = R::select(t200, R::ZERO, t333);
+        let t344 = d.k95 - (y[VELOCITY_WRIST] * t42 + y[VELOCITY_ELBOW] * t38);
+        let t345 = y[VELOCITY_WRIST] * t43;
+        let t346 = d.k6 * (y[VELOCITY_SHOULDER] + t2) * t33;
+        let t347 = y[VELOCITY_ELBOW] * t40;
+        let t348 = -(y[VELOCITY_ELBOW] * t36);
+        let t349 = y[VELOCITY_WRIST] * t41;
+        let t350 = s8 * (d.k8 * (t1 + t2));
+        let t351 = -(t345 + (t346 + (t347 + (s4 * (d.k2 * t12) + s4 * (d.k5 * t12)))))
+            - t272 * t344;
+        let t352 = t277 * (-(t349 + (t346 + t350) + t348) - t273 * t344 - t276 * t351);
+        let t353 = t275 * t351 - t276 * t352;
+        let t354 = t345
+            + (y[VELOCITY_SHOULDER] * t38 + 2.0 * t347 - y[VELOCITY_WRIST] * t36);
+        let t355 = y[VELOCITY_SHOULDER] * d.k6 * t33;
+        let t356 = y[VELOCITY_WRIST] * t20;
+        let t357 = -2.0 * t356;
+        let t358 = d.k97
+            - (t355
+                + (y[VELOCITY_SHOULDER] * t40
+                    + (s4 * (y[VELOCITY_SHOULDER] * d.k2)
+                        + (s4 * (y[VELOCITY_SHOULDER] * d.k5) + t357)))) + t272 * t354;
+        let t359 = t277
+            * (t273 * t354 - (t355 + (t350 - t356) - y[VELOCITY_SHOULDER] * t36)
+                - t276 * t358);
+        let t360 = t275 * t358 - t276 * t359;
+        let t361 = y[VELOCITY_ELBOW] * t43
+            + (y[VELOCITY_SHOULDER] * t42 + (2.0 * t349 + t348));
+        let t362 = y[VELOCITY_ELBOW] * t20;
+        let t363 = t272 * t361
+            - (y[VELOCITY_SHOULDER] * t43 + (t355 + (t357 + -2.0 * t362)));
+        let t364 = t277
+            * (d.k99 - (y[VELOCITY_SHOULDER] * t41 + (t355 + (s8 * (t1 * d.k8) - t362)))
+                + t273 * t361 - t276 * t363);
+        let t365 = t275 * t363 - t276 * t364;
+        let t366 = t58 * R::select(ph[SE].active, t283, R::ZERO);
+        let t367 = R::select(ph[SE].active, t366, R::ZERO);
+        let t368 = t272 * t367;
+        let t369 = t277 * (t276 * t368 - t273 * t367);
+        let t370 = -(t275 * t368) - t276 * t369;
+        let t371 = ::lanes::branch!(
+            t66, R::ZERO, p.se_mmax_nm * (se_activation * (::lanes::branch!(ph[SE]
+            .active, - 2.0 * (t63 * (t62 * d.k100)), R::ZERO) + d.k101))
+        );
+        let t372 = p.se_mvsh * (p.se_mvvm_rad_s * (p.mver * (t371 / p.se_mmax_nm)));
+        let t373 = R::select(t67, R::ZERO, t366);
+        let t374 = p.mvshl * t372;
+        let t375 = t366 - t371;
+        let t376 = d.mvml_minus_1 * (d.se_pole_shape * t371);
+        let t377 = t272 * t286;
+        let t378 = t277 * (t273 * t286 - t276 * t377);
+        let t379 = t275 * t377 - t276 * t378;
+        let t380 = ::lanes::branch!(
+            t93, R::ZERO, p.sf_mmax_nm * (sf_activation * (::lanes::branch!(ph[SF]
+            .active, - 2.0 * (t90 * (t89 * d.k102)), R::ZERO) + d.k103))
+        );
+        let t381 = p.sf_mvsh * (p.sf_mvvm_rad_s * (p.mver * (t380 / p.sf_mmax_nm)));
+        let t382 = p.mvshl * t381;
+        let t383 = t285 - t380;
+        let t384 = d.mvml_minus_1 * (d.sf_pole_shape * t380);
+        let t385 = t111 * R::select(ph[EE].active, t309, R::ZERO);
+        let t386 = R::select(ph[EE].active, t385, R::ZERO);
+        let t387 = t277 * (t276 * t386);
+        let t388 = t275 * t386 + t276 * t387;
+        let t389 = ::lanes::branch!(
+            t119, R::ZERO, p.ee_mmax_nm * (ee_activation * (::lanes::branch!(ph[EE]
+            .active, - 2.0 * (t116 * (t115 * d.k104)), R::ZERO) + d.k105))
+        );
+        let t390 = p.ee_mvsh * (p.ee_mvvm_rad_s * (p.mver * (t389 / p.ee_mmax_nm)));
+        let t391 = R::select(t120, R::ZERO, t385);
+        let t392 = p.mvshl * t390;
+        let t393 = t385 - t389;
+        let t394 = d.mvml_minus_1 * (d.ee_pole_shape * t389);
+        let t395 = t277 * (t276 * t312);
+        let t396 = -(t275 * t312) - t276 * t395;
+        let t397 = ::lanes::branch!(
+            t146, R::ZERO, p.ef_mmax_nm * (ef_activation * (::lanes::branch!(ph[EF]
+            .active, - 2.0 * (t143 * (t142 * d.k106)), R::ZERO) + d.k107))
+        );
+        let t398 = p.ef_mvsh * (p.ef_mvvm_rad_s * (p.mver * (t397 / p.ef_mmax_nm)));
+        let t399 = p.mvshl * t398;
+        let t400 = t311 - t397;
+        let t401 = d.mvml_minus_1 * (d.ef_pole_shape * t397);
+        let t402 = t164 * R::select(ph[WF].active, t331, R::ZERO);
+        let t403 = t277 * R::select(ph[WF].active, t402, R::ZERO);
+        let t404 = t276 * t403;
+        let t405 = ::lanes::branch!(
+            t172, R::ZERO, p.wf_mmax_nm * (wf_activation * (::lanes::branch!(ph[WF]
+            .active, - 2.0 * (t169 * (t168 * d.k108)), R::ZERO) + d.k109))
+        );
+        let t406 = p.wf_mvsh * (p.wf_mvvm_rad_s * (p.mver * (t405 / p.wf_mmax_nm)));
+        let t407 = R::select(t173, R::ZERO, t402);
+        let t408 = p.mvshl * t406;
+        let t409 = t402 - t405;
+        let t410 = d.mvml_minus_1 * (d.wf_pole_shape * t405);
+        let t411 = t277 * t334;
+        let t412 = t276 * t411;
+        let t413 = ::lanes::branch!(
+            t199, R::ZERO, p.we_mmax_nm * (we_activation * (::lanes::branch!(ph[WE]
+            .active, - 2.0 * (t196 * (t195 * d.k110)), R::ZERO) + d.k111))
+        );
+        let t414 = p.we_mvsh * (p.we_mvvm_rad_s * (p.mver * (t413 / p.we_mmax_nm)));
+        let t415 = p.mvshl * t414;
+        let t416 = t333 - t413;
+        let t417 = d.mvml_minus_1 * (d.we_pole_shape * t413);
+        let t418 = t217 * ::lanes::branch!(ph[TL].active, d.tl_k2sec * t218, R::ZERO);
+        let t419 = R::select(ph[TL].active, t418, R::ZERO);
+        let t420 = p.tl_shoulder_ratio * t419;
+        let t421 = p.tl_elbow_ratio * t419 - t272 * t420;
+        let t422 = t277 * (-(t273 * t420) - t276 * t421);
+        let t423 = t275 * t421 - t276 * t422;
+        let t424 = ::lanes::branch!(
+            t225, R::ZERO, p.tl_mmax_nm * (tl_activation * (::lanes::branch!(ph[TL]
+            .active, - 2.0 * (t222 * (t221 * d.k112)), R::ZERO) + d.k113))
+        );
+        let t425 = p.tl_mvsh * (p.tl_mvvm_rad_s * (p.mver * (t424 / p.tl_mmax_nm)));
+        let t426 = R::select(t226, R::ZERO, t418);
+        let t427 = p.mvshl * t425;
+        let t428 = t418 - t424;
+        let t429 = d.mvml_minus_1 * (d.tl_pole_shape * t424);
+        let t430 = t244 * ::lanes::branch!(ph[BL].active, d.bl_k2sec * t245, R::ZERO);
+        let t431 = R::select(ph[BL].active, t430, R::ZERO);
+        let t432 = p.bl_shoulder_ratio * t431;
+        let t433 = t272 * t432 - p.bl_elbow_ratio * t431;
+        let t434 = t277 * (t273 * t432 - t276 * t433);
+        let t435 = t275 * t433 - t276 * t434;
+        let t436 = ::lanes::branch!(
+            t252, R::ZERO, p.bl_mmax_nm * (bl_activation * (::lanes::branch!(ph[BL]
+            .active, - 2.0 * (t249 * (t248 * d.k114)), R::ZERO) + d.k115))
+        );
+        let t437 = p.bl_mvsh * (p.bl_mvvm_rad_s * (p.mver * (t436 / p.bl_mmax_nm)));
+        let t438 = R::select(t253, R::ZERO, t430);
+        let t439 = p.mvshl * t437;
+        let t440 = t430 - t436;
+        let t441 = d.mvml_minus_1 * (d.bl_pole_shape * t436);
+        let t442 = ::lanes::branch!(
+            ph[BL].active, ph[BL].amp * (t243 * (- 1.0 / ph[BL].tau_s)), R::ZERO
+        );
+        let t443 = t246 * (d.bl_k1sec * t442);
+        let t444 = R::select(ph[BL].active, t443, R::ZERO);
+        let t445 = ::lanes::branch!(
+            ph[TL].active, ph[TL].amp * (t216 * (- 1.0 / ph[TL].tau_s)), R::ZERO
+        );
+        let t446 = t219 * (d.tl_k1sec * t445);
+        let t447 = R::select(ph[TL].active, t446, R::ZERO);
+        let t448 = ::lanes::branch!(
+            ph[SE].active, ph[SE].amp * (t57 * (- 1.0 / ph[SE].tau_s)), R::ZERO
+        );
+        let t449 = t60 * (d.se_k1sec * t448);
+        let t450 = ::lanes::branch!(
+            ph[SF].active, ph[SF].amp * (t84 * (- 1.0 / ph[SF].tau_s)), R::ZERO
+        );
+        let t451 = t87 * (d.sf_k1sec * t450);
+        let t452 = p.tl_shoulder_ratio * t447
+            + (R::select(ph[SE].active, t449, R::ZERO)
+                - R::select(ph[SF].active, t451, R::ZERO)) - p.bl_shoulder_ratio * t444;
+        let t453 = ::lanes::branch!(
+            ph[EE].active, ph[EE].amp * (t110 * (- 1.0 / ph[EE].tau_s)), R::ZERO
+        );
+        let t454 = t113 * (d.ee_k1sec * t453);
+        let t455 = ::lanes::branch!(
+            ph[EF].active, ph[EF].amp * (t137 * (- 1.0 / ph[EF].tau_s)), R::ZERO
+        );
+        let t456 = t140 * (d.ef_k1sec * t455);
+        let t457 = ::lanes::branch!(
+            ph[WF].active, ph[WF].amp * (t163 * (- 1.0 / ph[WF].tau_s)), R::ZERO
+        );
+        let t458 = t166 * (d.wf_k1sec * t457);
+        let t459 = ::lanes::branch!(
+            ph[WE].active, ph[WE].amp * (t190 * (- 1.0 / ph[WE].tau_s)), R::ZERO
+        );
+        let t460 = t193 * (d.we_k1sec * t459);
+        let t461 = p.tl_elbow_ratio * t447
+            + (R::select(ph[EE].active, t454, R::ZERO)
+                - R::select(ph[EF].active, t456, R::ZERO)) - p.bl_elbow_ratio * t444
+            - t272 * t452;
+        let t462 = t277
+            * (R::select(ph[WF].active, t458, R::ZERO)
+                - R::select(ph[WE].active, t460, R::ZERO) - t273 * t452 - t276 * t461);
+        let t463 = t275 * t461 - t276 * t462;
+        let t464 = ::lanes::branch!(t66, R::ZERO, p.se_mmax_nm * (t64 * t448));
+        let t465 = p.se_mvsh * (p.se_mvvm_rad_s * (p.mver * (t464 / p.se_mmax_nm)));
+        let t466 = R::select(t67, R::ZERO, t449);
+        let t467 = p.mvshl * t465;
+        let t468 = t449 - t464;
+        let t469 = d.mvml_minus_1 * (d.se_pole_shape * t464);
+        let t470 = ::lanes::branch!(t93, R::ZERO, p.sf_mmax_nm * (t91 * t450));
+        let t471 = p.sf_mvsh * (p.sf_mvvm_rad_s * (p.mver * (t470 / p.sf_mmax_nm)));
+        let t472 = R::select(t94, R::ZERO, t451);
+        let t473 = p.mvshl * t471;
+        let t474 = t451 - t470;
+        let t475 = d.mvml_minus_1 * (d.sf_pole_shape * t470);
+        let t476 = ::lanes::branch!(t119, R::ZERO, p.ee_mmax_nm * (t117 * t453));
+        let t477 = p.ee_mvsh * (p.ee_mvvm_rad_s * (p.mver * (t476 / p.ee_mmax_nm)));
+        let t478 = R::select(t120, R::ZERO, t454);
+        let t479 = p.mvshl * t477;
+        let t480 = t454 - t476;
+        let t481 = d.mvml_minus_1 * (d.ee_pole_shape * t476);
+        let t482 = ::lanes::branch!(t146, R::ZERO, p.ef_mmax_nm * (t144 * t455));
+        let t483 = p.ef_mvsh * (p.ef_mvvm_rad_s * (p.mver * (t482 / p.ef_mmax_nm)));
+        let t484 = R::select(t147, R::ZERO, t456);
+        let t485 = p.mvshl * t483;
+        let t486 = t456 - t482;
+        let t487 = d.mvml_minus_1 * (d.ef_pole_shape * t482);
+        let t488 = ::lanes::branch!(t172, R::ZERO, p.wf_mmax_nm * (t170 * t457));
+        let t489 = p.wf_mvsh * (p.wf_mvvm_rad_s * (p.mver * (t488 / p.wf_mmax_nm)));
+        let t490 = R::select(t173, R::ZERO, t458);
+        let t491 = p.mvshl * t489;
+        let t492 = t458 - t488;
+        let t493 = d.mvml_minus_1 * (d.wf_pole_shape * t488);
+        let t494 = ::lanes::branch!(t199, R::ZERO, p.we_mmax_nm * (t197 * t459));
+        let t495 = p.we_mvsh * (p.we_mvvm_rad_s * (p.mver * (t494 / p.we_mmax_nm)));
+        let t496 = R::select(t200, R::ZERO, t460);
+        let t497 = p.mvshl * t495;
+        let t498 = t460 - t494;
+        let t499 = d.mvml_minus_1 * (d.we_pole_shape * t494);
+        let t500 = ::lanes::branch!(t225, R::ZERO, p.tl_mmax_nm * (t223 * t445));
+        let t501 = p.tl_mvsh * (p.tl_mvvm_rad_s * (p.mver * (t500 / p.tl_mmax_nm)));
+        let t502 = R::select(t226, R::ZERO, t446);
+        let t503 = p.mvshl * t501;
+        let t504 = t446 - t500;
+        let t505 = d.mvml_minus_1 * (d.tl_pole_shape * t500);
+        let t506 = ::lanes::branch!(t252, R::ZERO, p.bl_mmax_nm * (t250 * t442));
+        let t507 = p.bl_mvsh * (p.bl_mvvm_rad_s * (p.mver * (t506 / p.bl_mmax_nm)));
+        let t508 = R::select(t253, R::ZERO, t443);
+        let t509 = p.mvshl * t507;
+        let t510 = t443 - t506;
+        let t511 = d.mvml_minus_1 * (d.bl_pole_shape * t506);
+        jac[JAC_VELOCITY_SHOULDER_BY_ANGLE_SHOULDER] = t271 * t291 - t272 * t295
+            - t273 * t294;
+        jac[JAC_VELOCITY_ELBOW_BY_ANGLE_SHOULDER] = t295;
+        jac[JAC_VELOCITY_WRIST_BY_ANGLE_SHOULDER] = t294;
+        jac[JAC_CC_SE_BY_ANGLE_SHOULDER] = ::lanes::branch!(
+            ph[SE].active, ::lanes::branch!(t81, - (se_bh * t296) / t70 - t71 * (t296 /
+            t70), ::lanes::branch!(t80, - (t72 * (t284 / t74 - t75 * (- t284 / t74))), -
+            (t72 * (t284 / t77)))), R::ZERO
+        );
+        jac[JAC_CC_SF_BY_ANGLE_SHOULDER] = ::lanes::branch!(
+            ph[SF].active, ::lanes::branch!(t108, - (sf_bh * t297) / t97 - t98 * (t297 /
+            t97), ::lanes::branch!(t107, - (t99 * (t285 / t101 - t102 * (- t285 /
+            t101))), - (t99 * (t285 / t104)))), R::ZERO
+        );
+        jac[JAC_CC_TL_BY_ANGLE_SHOULDER] = ::lanes::branch!(
+            ph[TL].active, ::lanes::branch!(t240, - (tl_bh * t298) / t229 - t230 * (t298
+            / t229), ::lanes::branch!(t239, - (t231 * (t281 / t233 - t234 * (- t281 /
+            t233))), - (t231 * (t281 / t236)))), R::ZERO
+        );
+        jac[JAC_CC_BL_BY_ANGLE_SHOULDER] = ::lanes::branch!(
+            ph[BL].active, ::lanes::branch!(t267, - (bl_bh * t299) / t256 - t257 * (t299
+            / t256), ::lanes::branch!(t266, - (t258 * (t279 / t260 - t261 * (- t279 /
+            t260))), - (t258 * (t279 / t263)))), R::ZERO
+        );
+        jac[JAC_VELOCITY_SHOULDER_BY_ANGLE_ELBOW] = t271 * t319 - t272 * t322
+            - t273 * t321;
+        jac[JAC_VELOCITY_ELBOW_BY_ANGLE_ELBOW] = t322;
+        jac[JAC_VELOCITY_WRIST_BY_ANGLE_ELBOW] = t321;
+        jac[JAC_CC_EE_BY_ANGLE_ELBOW] = ::lanes::branch!(
+            ph[EE].active, ::lanes::branch!(t134, - (ee_bh * t323) / t123 - t124 * (t323
+            / t123), ::lanes::branch!(t133, - (t125 * (t310 / t127 - t128 * (- t310 /
+            t127))), - (t125 * (t310 / t130)))), R::ZERO
+        );
+        jac[JAC_CC_EF_BY_ANGLE_ELBOW] = ::lanes::branch!(
+            ph[EF].active, ::lanes::branch!(t161, - (ef_bh * t324) / t150 - t151 * (t324
+            / t150), ::lanes::branch!(t160, - (t152 * (t311 / t154 - t155 * (- t311 /
+            t154))), - (t152 * (t311 / t157)))), R::ZERO
+        );
+        jac[JAC_CC_TL_BY_ANGLE_ELBOW] = ::lanes::branch!(
+            ph[TL].active, ::lanes::branch!(t240, - (tl_bh * t325) / t229 - t230 * (t325
+            / t229), ::lanes::branch!(t239, - (t231 * (t302 / t233 - t234 * (- t302 /
+            t233))), - (t231 * (t302 / t236)))), R::ZERO
+        );
+        jac[JAC_CC_BL_BY_ANGLE_ELBOW] = ::lanes::branch!(
+            ph[BL].active, ::lanes::branch!(t267, - (bl_bh * t326) / t256 - t257 * (t326
+            / t256), ::lanes::branch!(t266, - (t258 * (t300 / t260 - t261 * (- t300 /
+            t260))), - (t258 * (t300 / t263)))), R::ZERO
+        );
+        jac[JAC_VELOCITY_SHOULDER_BY_ANGLE_WRIST] = t271 * t337 - t272 * t341
+            - t273 * t340;
+        jac[JAC_VELOCITY_ELBOW_BY_ANGLE_WRIST] = t341;
+        jac[JAC_VELOCITY_WRIST_BY_ANGLE_WRIST] = t340;
+        jac[JAC_CC_WF_BY_ANGLE_WRIST] = ::lanes::branch!(
+            ph[WF].active, ::lanes::branch!(t187, - (wf_bh * t342) / t176 - t177 * (t342
+            / t176), ::lanes::branch!(t186, - (t178 * (t332 / t180 - t181 * (- t332 /
+            t180))), - (t178 * (t332 / t183)))), R::ZERO
+        );
+        jac[JAC_CC_WE_BY_ANGLE_WRIST] = ::lanes::branch!(
+            ph[WE].active, ::lanes::branch!(t214, - (we_bh * t343) / t203 - t204 * (t343
+            / t203), ::lanes::branch!(t213, - (t205 * (t333 / t207 - t208 * (- t333 /
+            t207))), - (t205 * (t333 / t210)))), R::ZERO
+        );
+        jac[JAC_ANGLE_SHOULDER_BY_VELOCITY_SHOULDER] = R::ONE;
+        jac[JAC_VELOCITY_SHOULDER_BY_VELOCITY_SHOULDER] = t271 * t344 - t272 * t353
+            - t273 * t352;
+        jac[JAC_VELOCITY_ELBOW_BY_VELOCITY_SHOULDER] = t353;
+        jac[JAC_VELOCITY_WRIST_BY_VELOCITY_SHOULDER] = t352;
+        jac[JAC_CC_SE_BY_VELOCITY_SHOULDER] = R::select(ph[SE].active, R::ZERO, R::ONE);
+        jac[JAC_CC_SF_BY_VELOCITY_SHOULDER] = R::select(
+            ph[SF].active,
+            R::ZERO,
+            R::splat(-1.0),
+        );
+        jac[JAC_CC_TL_BY_VELOCITY_SHOULDER] = R::select(
+            ph[TL].active,
+            R::ZERO,
+            ::lanes::Scalar::<R>::lift(p.tl_shoulder_ratio),
+        );
+        jac[JAC_CC_BL_BY_VELOCITY_SHOULDER] = R::select(
+            ph[BL].active,
+            R::ZERO,
+            ::lanes::Scalar::<R>::lift(d.k96),
+        );
+        jac[JAC_ANGLE_ELBOW_BY_VELOCITY_ELBOW] = R::ONE;
+        jac[JAC_VELOCITY_SHOULDER_BY_VELOCITY_ELBOW] = -(t271 * t354) - t272 * t360
+            - t273 * t359;
+        jac[JAC_VELOCITY_ELBOW_BY_VELOCITY_ELBOW] = t360;
+        jac[JAC_VELOCITY_WRIST_BY_VELOCITY_ELBOW] = t359;
+        jac[JAC_CC_EE_BY_VELOCITY_ELBOW] = R::select(ph[EE].active, R::ZERO, R::ONE);
+        jac[JAC_CC_EF_BY_VELOCITY_ELBOW] = R::select(
+            ph[EF].active,
+            R::ZERO,
+            R::splat(-1.0),
+        );
+        jac[JAC_CC_TL_BY_VELOCITY_ELBOW] = R::select(
+            ph[TL].active,
+            R::ZERO,
+            ::lanes::Scalar::<R>::lift(p.tl_elbow_ratio),
+        );
+        jac[JAC_CC_BL_BY_VELOCITY_ELBOW] = R::select(
+            ph[BL].active,
+            R::ZERO,
+            ::lanes::Scalar::<R>::lift(d.k98),
+        );
+        jac[JAC_ANGLE_WRIST_BY_VELOCITY_WRIST] = R::ONE;
+        jac[JAC_VELOCITY_SHOULDER_BY_VELOCITY_WRIST] = -(t271 * t361) - t272 * t365
+            - t273 * t364;
+        jac[JAC_VELOCITY_ELBOW_BY_VELOCITY_WRIST] = t365;
+        jac[JAC_VELOCITY_WRIST_BY_VELOCITY_WRIST] = t364;
+        jac[JAC_CC_WF_BY_VELOCITY_WRIST] = R::select(ph[WF].active, R::ZERO, R::ONE);
+        jac[JAC_CC_WE_BY_VELOCITY_WRIST] = R::select(
+            ph[WE].active,
+            R::ZERO,
+            R::splat(-1.0),
+        );
+        jac[JAC_VELOCITY_SHOULDER_BY_CC_SE] = t271 * t367 - t272 * t370 - t273 * t369;
+        jac[JAC_VELOCITY_ELBOW_BY_CC_SE] = t370;
+        jac[JAC_VELOCITY_WRIST_BY_CC_SE] = t369;
+        jac[JAC_CC_SE_BY_CC_SE] = ::lanes::branch!(
+            ph[SE].active, ::lanes::branch!(t81, (t69 * t372 + se_bh * (t371 - t373)) /
+            t70 - t71 * ((t373 + p.se_mvsh * t371) / t70), ::lanes::branch!(t80, - (t75 *
+            t374 + t72 * (t375 / t74 - t75 * ((t376 - t375) / t74))), - (t79 * t374 + t72
+            * ((t375 - p.lengthening_pole_fraction * t376) / t77 - t78 * (d
+            .pole_continuation_1 * t376 / t77))))), R::ZERO
+        );
+        jac[JAC_VELOCITY_SHOULDER_BY_CC_SF] = -(t271 * t286) - t272 * t379 - t273 * t378;
+        jac[JAC_VELOCITY_ELBOW_BY_CC_SF] = t379;
+        jac[JAC_VELOCITY_WRIST_BY_CC_SF] = t378;
+        jac[JAC_CC_SF_BY_CC_SF] = ::lanes::branch!(
+            ph[SF].active, ::lanes::branch!(t108, (t96 * t381 + sf_bh * (t380 - t297)) /
+            t97 - t98 * ((t297 + p.sf_mvsh * t380) / t97), ::lanes::branch!(t107, - (t102
+            * t382 + t99 * (t383 / t101 - t102 * ((t384 - t383) / t101))), - (t106 * t382
+            + t99 * ((t383 - p.lengthening_pole_fraction * t384) / t104 - t105 * (d
+            .pole_continuation_1 * t384 / t104))))), R::ZERO
+        );
+        jac[JAC_VELOCITY_SHOULDER_BY_CC_EE] = t273 * t387 - t272 * t388;
+        jac[JAC_VELOCITY_ELBOW_BY_CC_EE] = t388;
+        jac[JAC_VELOCITY_WRIST_BY_CC_EE] = -t387;
+        jac[JAC_CC_EE_BY_CC_EE] = ::lanes::branch!(
+            ph[EE].active, ::lanes::branch!(t134, (t122 * t390 + ee_bh * (t389 - t391)) /
+            t123 - t124 * ((t391 + p.ee_mvsh * t389) / t123), ::lanes::branch!(t133, -
+            (t128 * t392 + t125 * (t393 / t127 - t128 * ((t394 - t393) / t127))), - (t132
+            * t392 + t125 * ((t393 - p.lengthening_pole_fraction * t394) / t130 - t131 *
+            (d.pole_continuation_1 * t394 / t130))))), R::ZERO
+        );
+        jac[JAC_VELOCITY_SHOULDER_BY_CC_EF] = -(t272 * t396) - t273 * t395;
+        jac[JAC_VELOCITY_ELBOW_BY_CC_EF] = t396;
+        jac[JAC_VELOCITY_WRIST_BY_CC_EF] = t395;
+        jac[JAC_CC_EF_BY_CC_EF] = ::lanes::branch!(
+            ph[EF].active, ::lanes::branch!(t161, (t149 * t398 + ef_bh * (t397 - t324)) /
+            t150 - t151 * ((t324 + p.ef_mvsh * t397) / t150), ::lanes::branch!(t160, -
+            (t155 * t399 + t152 * (t400 / t154 - t155 * ((t401 - t400) / t154))), - (t159
+            * t399 + t152 * ((t400 - p.lengthening_pole_fraction * t401) / t157 - t158 *
+            (d.pole_continuation_1 * t401 / t157))))), R::ZERO
+        );
+        jac[JAC_VELOCITY_SHOULDER_BY_CC_WF] = t272 * t404 - t273 * t403;
+        jac[JAC_VELOCITY_ELBOW_BY_CC_WF] = -t404;
+        jac[JAC_VELOCITY_WRIST_BY_CC_WF] = t403;
+        jac[JAC_CC_WF_BY_CC_WF] = ::lanes::branch!(
+            ph[WF].active, ::lanes::branch!(t187, (t175 * t406 + wf_bh * (t405 - t407)) /
+            t176 - t177 * ((t407 + p.wf_mvsh * t405) / t176), ::lanes::branch!(t186, -
+            (t181 * t408 + t178 * (t409 / t180 - t181 * ((t410 - t409) / t180))), - (t185
+            * t408 + t178 * ((t409 - p.lengthening_pole_fraction * t410) / t183 - t184 *
+            (d.pole_continuation_1 * t410 / t183))))), R::ZERO
+        );
+        jac[JAC_VELOCITY_SHOULDER_BY_CC_WE] = t273 * t411 - t272 * t412;
+        jac[JAC_VELOCITY_ELBOW_BY_CC_WE] = t412;
+        jac[JAC_VELOCITY_WRIST_BY_CC_WE] = -t411;
+        jac[JAC_CC_WE_BY_CC_WE] = ::lanes::branch!(
+            ph[WE].active, ::lanes::branch!(t214, (t202 * t414 + we_bh * (t413 - t343)) /
+            t203 - t204 * ((t343 + p.we_mvsh * t413) / t203), ::lanes::branch!(t213, -
+            (t208 * t415 + t205 * (t416 / t207 - t208 * ((t417 - t416) / t207))), - (t212
+            * t415 + t205 * ((t416 - p.lengthening_pole_fraction * t417) / t210 - t211 *
+            (d.pole_continuation_1 * t417 / t210))))), R::ZERO
+        );
+        jac[JAC_VELOCITY_SHOULDER_BY_CC_TL] = t271 * t420 - t272 * t423 - t273 * t422;
+        jac[JAC_VELOCITY_ELBOW_BY_CC_TL] = t423;
+        jac[JAC_VELOCITY_WRIST_BY_CC_TL] = t422;
+        jac[JAC_CC_TL_BY_CC_TL] = ::lanes::branch!(
+            ph[TL].active, ::lanes::branch!(t240, (t228 * t425 + tl_bh * (t424 - t426)) /
+            t229 - t230 * ((t426 + p.tl_mvsh * t424) / t229), ::lanes::branch!(t239, -
+            (t234 * t427 + t231 * (t428 / t233 - t234 * ((t429 - t428) / t233))), - (t238
+            * t427 + t231 * ((t428 - p.lengthening_pole_fraction * t429) / t236 - t237 *
+            (d.pole_continuation_1 * t429 / t236))))), R::ZERO
+        );
+        jac[JAC_VELOCITY_SHOULDER_BY_CC_BL] = -(t271 * t432) - t272 * t435 - t273 * t434;
+        jac[JAC_VELOCITY_ELBOW_BY_CC_BL] = t435;
+        jac[JAC_VELOCITY_WRIST_BY_CC_BL] = t434;
+        jac[JAC_CC_BL_BY_CC_BL] = ::lanes::branch!(
+            ph[BL].active, ::lanes::branch!(t267, (t255 * t437 + bl_bh * (t436 - t438)) /
+            t256 - t257 * ((t438 + p.bl_mvsh * t436) / t256), ::lanes::branch!(t266, -
+            (t261 * t439 + t258 * (t440 / t260 - t261 * ((t441 - t440) / t260))), - (t265
+            * t439 + t258 * ((t440 - p.lengthening_pole_fraction * t441) / t263 - t264 *
+            (d.pole_continuation_1 * t441 / t263))))), R::ZERO
+        );
+        dfdt[VELOCITY_SHOULDER] = t271 * t452 - t272 * t463 - t273 * t462;
+        dfdt[VELOCITY_ELBOW] = t463;
+        dfdt[VELOCITY_WRIST] = t462;
+        dfdt[CC_SE] = ::lanes::branch!(
+            ph[SE].active, ::lanes::branch!(t81, (t69 * t465 + se_bh * (t464 - t466)) /
+            t70 - t71 * ((t466 + p.se_mvsh * t464) / t70), ::lanes::branch!(t80, - (t75 *
+            t467 + t72 * (t468 / t74 - t75 * ((t469 - t468) / t74))), - (t79 * t467 + t72
+            * ((t468 - p.lengthening_pole_fraction * t469) / t77 - t78 * (d
+            .pole_continuation_1 * t469 / t77))))), R::ZERO
+        );
+        dfdt[CC_SF] = ::lanes::branch!(
+            ph[SF].active, ::lanes::branch!(t108, (t96 * t471 + sf_bh * (t470 - t472)) /
+            t97 - t98 * ((t472 + p.sf_mvsh * t470) / t97), ::lanes::branch!(t107, - (t102
+            * t473 + t99 * (t474 / t101 - t102 * ((t475 - t474) / t101))), - (t106 * t473
+            + t99 * ((t474 - p.lengthening_pole_fraction * t475) / t104 - t105 * (d
+            .pole_continuation_1 * t475 / t104))))), R::ZERO
+        );
+        dfdt[CC_EE] = ::lanes::branch!(
+            ph[EE].active, ::lanes::branch!(t134, (t122 * t477 + ee_bh * (t476 - t478)) /
+            t123 - t124 * ((t478 + p.ee_mvsh * t476) / t123), ::lanes::branch!(t133, -
+            (t128 * t479 + t125 * (t480 / t127 - t128 * ((t481 - t480) / t127))), - (t132
+            * t479 + t125 * ((t480 - p.lengthening_pole_fraction * t481) / t130 - t131 *
+            (d.pole_continuation_1 * t481 / t130))))), R::ZERO
+        );
+        dfdt[CC_EF] = ::lanes::branch!(
+            ph[EF].active, ::lanes::branch!(t161, (t149 * t483 + ef_bh * (t482 - t484)) /
+            t150 - t151 * ((t484 + p.ef_mvsh * t482) / t150), ::lanes::branch!(t160, -
+            (t155 * t485 + t152 * (t486 / t154 - t155 * ((t487 - t486) / t154))), - (t159
+            * t485 + t152 * ((t486 - p.lengthening_pole_fraction * t487) / t157 - t158 *
+            (d.pole_continuation_1 * t487 / t157))))), R::ZERO
+        );
+        dfdt[CC_WF] = ::lanes::branch!(
+            ph[WF].active, ::lanes::branch!(t187, (t175 * t489 + wf_bh * (t488 - t490)) /
+            t176 - t177 * ((t490 + p.wf_mvsh * t488) / t176), ::lanes::branch!(t186, -
+            (t181 * t491 + t178 * (t492 / t180 - t181 * ((t493 - t492) / t180))), - (t185
+            * t491 + t178 * ((t492 - p.lengthening_pole_fraction * t493) / t183 - t184 *
+            (d.pole_continuation_1 * t493 / t183))))), R::ZERO
+        );
+        dfdt[CC_WE] = ::lanes::branch!(
+            ph[WE].active, ::lanes::branch!(t214, (t202 * t495 + we_bh * (t494 - t496)) /
+            t203 - t204 * ((t496 + p.we_mvsh * t494) / t203), ::lanes::branch!(t213, -
+            (t208 * t497 + t205 * (t498 / t207 - t208 * ((t499 - t498) / t207))), - (t212
+            * t497 + t205 * ((t498 - p.lengthening_pole_fraction * t499) / t210 - t211 *
+            (d.pole_continuation_1 * t499 / t210))))), R::ZERO
+        );
+        dfdt[CC_TL] = ::lanes::branch!(
+            ph[TL].active, ::lanes::branch!(t240, (t228 * t501 + tl_bh * (t500 - t502)) /
+            t229 - t230 * ((t502 + p.tl_mvsh * t500) / t229), ::lanes::branch!(t239, -
+            (t234 * t503 + t231 * (t504 / t233 - t234 * ((t505 - t504) / t233))), - (t238
+            * t503 + t231 * ((t504 - p.lengthening_pole_fraction * t505) / t236 - t237 *
+            (d.pole_continuation_1 * t505 / t236))))), R::ZERO
+        );
+        dfdt[CC_BL] = ::lanes::branch!(
+            ph[BL].active, ::lanes::branch!(t267, (t255 * t507 + bl_bh * (t506 - t508)) /
+            t256 - t257 * ((t508 + p.bl_mvsh * t506) / t256), ::lanes::branch!(t266, -
+            (t261 * t509 + t258 * (t510 / t260 - t261 * ((t511 - t510) / t260))), - (t265
+            * t509 + t258 * ((t510 - p.lengthening_pole_fraction * t511) / t263 - t264 *
+            (d.pole_continuation_1 * t511 / t263))))), R::ZERO
+        );
+    }
     /// Each muscle's SEC + PEC torque (N·m, action frame): the `muscle_torque_nm` of
     /// [`Arm::outputs`], for less work (the limit checks read it at every sample).
     #[inline]

@@ -57,6 +57,19 @@ pub trait ArmDynamics {
     fn jacobian(&self, t: f64, y: &[f64], phases: &[MusclePhase], jac: &mut [f64]);
     /// ∂f/∂t (only the activations depend on t). `dfdt` arrives zeroed.
     fn time_derivative(&self, t: f64, y: &[f64], phases: &[MusclePhase], dfdt: &mut [f64]);
+    /// `jacobian` and `time_derivative` at one (t, y) (a step's start needs both); the
+    /// generated arm computes what they share once. Both arrays arrive zeroed.
+    fn jacobian_and_time_derivative(
+        &self,
+        t: f64,
+        y: &[f64],
+        phases: &[MusclePhase],
+        jac: &mut [f64],
+        dfdt: &mut [f64],
+    ) {
+        self.jacobian(t, y, phases, jac);
+        self.time_derivative(t, y, phases, dfdt);
+    }
     /// `jacobian` and `time_derivative` write the same entries at every call (as
     /// generated code does), so their storage need be zeroed only once
     /// (`rosenbrock::System::fixed_sparsity`).
@@ -213,6 +226,18 @@ impl<D: ArmDynamics> rosenbrock::System for ArmSystem<D> {
         self.dynamics.time_derivative(t, y, self.phases(), dfdt)
     }
 
+    fn jacobian_and_time_derivative(
+        &self,
+        t: f64,
+        y: &[f64],
+        _fy: &[f64],
+        jac: &mut [f64],
+        dfdt: &mut [f64],
+    ) {
+        self.dynamics
+            .jacobian_and_time_derivative(t, y, self.phases(), jac, dfdt)
+    }
+
     fn fixed_sparsity(&self) -> bool {
         self.dynamics.fixed_sparsity()
     }
@@ -297,6 +322,15 @@ pub trait DualEquations<const P: usize>: Clone + std::fmt::Debug {
         phases: &[MusclePhase<Dual<P>>],
         dfdt: &mut [Dual<P>],
     );
+    /// `jacobian_dual` and `time_derivative_dual` at one point, in one body.
+    fn jacobian_and_time_derivative_dual(
+        &self,
+        t: f64,
+        y: &[Dual<P>],
+        phases: &[MusclePhase<Dual<P>>],
+        jac: &mut [Dual<P>],
+        dfdt: &mut [Dual<P>],
+    );
     fn muscle_torques_dual(
         &self,
         t: f64,
@@ -348,6 +382,16 @@ pub trait DualDynamics: ArmDynamics + Sized {
         t: f64,
         y: &[Dual<P>],
         phases: &[MusclePhase<Dual<P>>],
+        dfdt: &mut [Dual<P>],
+    );
+    /// `jacobian_dual` and `time_derivative_dual` at one point, in one body (as
+    /// [`ArmDynamics::jacobian_and_time_derivative`]).
+    fn jacobian_and_time_derivative_dual<const P: usize>(
+        &self,
+        t: f64,
+        y: &[Dual<P>],
+        phases: &[MusclePhase<Dual<P>>],
+        jac: &mut [Dual<P>],
         dfdt: &mut [Dual<P>],
     );
     /// Each muscle's SEC + PEC torque (N·m, action frame) over dual numbers, as
@@ -452,6 +496,26 @@ impl<D: DualDynamics, const P: usize> DualArmSystem<D, P> {
         }
     }
 
+    /// ∂f/∂y and ∂f/∂t over dual numbers in the current piece, in one body.
+    pub fn jacobian_and_time_derivative_dual(
+        &self,
+        t: f64,
+        y: &[Dual<P>],
+        jac: &mut [Dual<P>],
+        dfdt: &mut [Dual<P>],
+    ) {
+        match &self.seeded {
+            Some(e) => e.jacobian_and_time_derivative_dual(t, y, self.phases(), jac, dfdt),
+            None => self.plain.dynamics.jacobian_and_time_derivative_dual(
+                t,
+                y,
+                self.phases(),
+                jac,
+                dfdt,
+            ),
+        }
+    }
+
     /// Each muscle's SEC + PEC torque (N·m) over dual numbers at `t` in the piece whose
     /// dual phases are `phases`.
     pub fn muscle_torques_dual(
@@ -521,6 +585,16 @@ impl<D: DualDynamics, const P: usize> rosenbrock::System for DualArmSystem<D, P>
     }
     fn time_derivative(&self, t: f64, y: &[f64], fy: &[f64], dfdt: &mut [f64]) {
         self.plain.time_derivative(t, y, fy, dfdt)
+    }
+    fn jacobian_and_time_derivative(
+        &self,
+        t: f64,
+        y: &[f64],
+        fy: &[f64],
+        jac: &mut [f64],
+        dfdt: &mut [f64],
+    ) {
+        self.plain.jacobian_and_time_derivative(t, y, fy, jac, dfdt)
     }
     fn fixed_sparsity(&self) -> bool {
         self.plain.fixed_sparsity()

@@ -88,6 +88,24 @@ macro_rules! generated_model {
             scalar_kernel!(ScalarJacobian, jacobian_inline, DIM * DIM);
             scalar_kernel!(ScalarTimeDerivative, time_derivative_inline, DIM);
             scalar_kernel!(ScalarMuscleTorques, muscle_torques_inline, N_MUSCLES);
+            /// ∂f/∂y and ∂f/∂t of one throw in one body (`jacobian_and_time_derivative`).
+            struct ScalarJacobianAndTimeDerivative<'a> {
+                arm: &'a Arm,
+                t: f64,
+                y: &'a [f64; DIM],
+                ph: &'a Phases<f64>,
+                jac: &'a mut [f64; DIM * DIM],
+                dfdt: &'a mut [f64; DIM],
+            }
+            impl lanes::Kernel for ScalarJacobianAndTimeDerivative<'_> {
+                type Output = ();
+                #[inline(always)]
+                fn run(self) {
+                    self.arm.jacobian_and_time_derivative_inline::<f64>(
+                        self.t, self.y, self.ph, self.jac, self.dfdt,
+                    )
+                }
+            }
 
             /// The torques at many instants, `LANES` instants at a time in lanes, as
             /// one kernel (the limit checks read them at every sample of a throw).
@@ -129,6 +147,29 @@ macro_rules! generated_model {
             dual_kernel!(DualRhs, rhs_inline, DIM);
             dual_kernel!(DualJacobian, jacobian_inline, DIM * DIM);
             dual_kernel!(DualTimeDerivative, time_derivative_inline, DIM);
+            /// ∂f/∂y and ∂f/∂t over dual numbers in one body.
+            struct DualJacobianAndTimeDerivative<'a, S, const P: usize> {
+                arm: &'a Arm<S>,
+                t: lanes::Dual<P>,
+                y: &'a [lanes::Dual<P>; DIM],
+                ph: &'a Phases<lanes::Dual<P>>,
+                jac: &'a mut [lanes::Dual<P>; DIM * DIM],
+                dfdt: &'a mut [lanes::Dual<P>; DIM],
+            }
+            impl<S, const P: usize> lanes::Kernel for DualJacobianAndTimeDerivative<'_, S, P>
+            where
+                S: lanes::Real<Bool = bool> + lanes::Scalar<lanes::Dual<P>>,
+                f64: lanes::Scalar<S>,
+                lanes::Dual<P>: lanes::Over<S>,
+            {
+                type Output = ();
+                #[inline(always)]
+                fn run(self) {
+                    self.arm.jacobian_and_time_derivative_inline::<lanes::Dual<P>>(
+                        self.t, self.y, self.ph, self.jac, self.dfdt,
+                    )
+                }
+            }
 
             // One body for both: parameters as `f64` (times only) or as dual numbers
             // (`--wrt`, the `Seeded` equations).
@@ -181,6 +222,23 @@ macro_rules! generated_model {
                         y: sized(y),
                         ph: sized(ph),
                         out: sized_mut(dfdt),
+                    })
+                }
+                fn jacobian_and_time_derivative_dual(
+                    &self,
+                    t: f64,
+                    y: &[lanes::Dual<P>],
+                    ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
+                    jac: &mut [lanes::Dual<P>],
+                    dfdt: &mut [lanes::Dual<P>],
+                ) {
+                    lanes::Isa::current().run(DualJacobianAndTimeDerivative {
+                        arm: self,
+                        t: lanes::Dual::constant(t),
+                        y: sized(y),
+                        ph: sized(ph),
+                        jac: sized_mut(jac),
+                        dfdt: sized_mut(dfdt),
                     })
                 }
                 fn muscle_torques_dual(
@@ -244,6 +302,18 @@ macro_rules! generated_model {
                 ) {
                     crate::model::dynamics::DualEquations::<P>::time_derivative_dual(self, t, y, ph, dfdt)
                 }
+                fn jacobian_and_time_derivative_dual<const P: usize>(
+                    &self,
+                    t: f64,
+                    y: &[lanes::Dual<P>],
+                    ph: &[crate::model::schedule::MusclePhase<lanes::Dual<P>>],
+                    jac: &mut [lanes::Dual<P>],
+                    dfdt: &mut [lanes::Dual<P>],
+                ) {
+                    crate::model::dynamics::DualEquations::<P>::jacobian_and_time_derivative_dual(
+                        self, t, y, ph, jac, dfdt,
+                    )
+                }
                 fn muscle_torques_dual<const P: usize>(
                     &self,
                     t: f64,
@@ -292,6 +362,17 @@ macro_rules! generated_model {
                 ) {
                     crate::model::dynamics::DualArmSystem::time_derivative_dual(self, t, y, dfdt)
                 }
+                fn jacobian_and_time_derivative_dual(
+                    &self,
+                    t: f64,
+                    y: &[lanes::Dual<P>; DIM],
+                    jac: &mut [[lanes::Dual<P>; DIM]; DIM],
+                    dfdt: &mut [lanes::Dual<P>; DIM],
+                ) {
+                    crate::model::dynamics::DualArmSystem::jacobian_and_time_derivative_dual(
+                        self, t, y, jac.as_flattened_mut(), dfdt,
+                    )
+                }
                 fn breakpoint_sensitivity(&self, k: usize) -> [f64; P] {
                     crate::model::dynamics::DualArmSystem::breakpoint_sensitivity(self, k)
                 }
@@ -321,6 +402,18 @@ macro_rules! generated_model {
                 }
                 fn time_derivative(&self, t: f64, y: &[f64], ph: &[super::MusclePhase], dfdt: &mut [f64]) {
                     lanes::Isa::current().run(ScalarTimeDerivative { arm: self, t, y: sized(y), ph: sized(ph), out: sized_mut(dfdt) })
+                }
+                fn jacobian_and_time_derivative(
+                    &self,
+                    t: f64,
+                    y: &[f64],
+                    ph: &[super::MusclePhase],
+                    jac: &mut [f64],
+                    dfdt: &mut [f64],
+                ) {
+                    lanes::Isa::current().run(ScalarJacobianAndTimeDerivative {
+                        arm: self, t, y: sized(y), ph: sized(ph), jac: sized_mut(jac), dfdt: sized_mut(dfdt),
+                    })
                 }
                 fn fixed_sparsity(&self) -> bool {
                     // The generated functions write their structural non-zeros only.

@@ -90,6 +90,24 @@ impl<const L: usize> Kernel for TimeDerivative<'_, L> {
     }
 }
 
+struct JacobianAndTimeDerivative<'a, const L: usize> {
+    arm: &'a Arm,
+    t: F64s<L>,
+    y: &'a [F64s<L>; DIM],
+    ph: &'a [MusclePhase<F64s<L>>; N_MUSCLES],
+    jac: &'a mut [F64s<L>; DIM * DIM],
+    dfdt: &'a mut [F64s<L>; DIM],
+}
+
+impl<const L: usize> Kernel for JacobianAndTimeDerivative<'_, L> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        self.arm
+            .jacobian_and_time_derivative_inline(self.t, self.y, self.ph, self.jac, self.dfdt)
+    }
+}
+
 /// The compiled arm as a [`LaneSystem`]: a queue of throws of one parameter set.
 struct ArmLanes<'a, const L: usize> {
     /// The instruction-set level the model functions run at.
@@ -142,6 +160,36 @@ impl<const L: usize> LaneSystem<DIM, L> for ArmLanes<'_, L> {
             t,
             y,
             ph: &self.phases,
+            dfdt,
+        });
+    }
+
+    fn jacobian_and_time_derivative(
+        &self,
+        t: F64s<L>,
+        y: &[F64s<L>; DIM],
+        jac: &mut [[F64s<L>; DIM]; DIM],
+        dfdt: &mut [F64s<L>; DIM],
+    ) {
+        // One body below AVX-512 (benches/model.rs: 12 % less a lane call than the two
+        // calls; docs/performance.md). With 512-bit vectors an earlier fused body (f too)
+        // spilled and was slower than separate calls; this one is unmeasured there, so
+        // AVX-512 keeps the two calls until it is.
+        if self.isa == Isa::Avx512 {
+            self.jacobian(t, y, jac);
+            self.time_derivative(t, y, dfdt);
+            return;
+        }
+        let jac = jac
+            .as_flattened_mut()
+            .try_into()
+            .expect("DIM × DIM entries");
+        self.isa.run(JacobianAndTimeDerivative {
+            arm: self.arm,
+            t,
+            y,
+            ph: &self.phases,
+            jac,
             dfdt,
         });
     }
